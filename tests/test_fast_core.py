@@ -156,10 +156,10 @@ def test_a_batch_sweep_equals_its_bands_swept_one_by_one(scheme):
 def test_the_band_loop_of_the_single_precision_sweep_is_packed_simd():
     """The compiler vectorises the innermost (band) loop: packed float vectors in the IR.
 
-    The cached kernel keeps no IR, so a serial copy of it is compiled here."""
-    copy = numba.njit(fastmath={"contract"})(sweep.sweep.py_func)
+    The cached kernel keeps no IR, so a copy of it is compiled here."""
+    copy = numba.njit(fastmath={"contract"})(sweep.sweep_directions.py_func)
     inputs, outputs, rho, index = _sweep_inputs(np.random.default_rng(0), 8, np.float32, 1)
-    copy(*inputs, *outputs, 1, rho, index)
+    copy(0, 1, *inputs, *outputs, 1, rho, index)
     llvm = copy.inspect_llvm(copy.signatures[0])
     assert re.search(r"<(4|8|16) x float>", llvm)
 

@@ -7,7 +7,8 @@ operator leaves it at zero and its solution no longer changes.
 
 The basis is stored in the working precision of the sweeps (float32 in single precision, half
 the memory of a float64 basis); the dot products and norms that build the Hessenberg matrices
-accumulate in float64 (compiled kernels below).
+accumulate in float64 (compiled kernels below, run on row blocks by
+:mod:`solver.transport.threads`).
 """
 
 from __future__ import annotations
@@ -15,142 +16,125 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-#: Rows of the state per block of the compiled products (a block of every basis vector stays in
-#: cache while all of them are read).
+from solver.transport.threads import run_blocks
+
+#: Rows of the state per block of the compiled products: a block of ``w`` stays in cache while
+#: every basis vector streams past it once.
 BLOCK = 2048
 
 
-@numba.njit(parallel=True, cache=True)
-def _project_bands(basis, count, w):
-    rows, nb = w.shape
-    blocks = (rows + BLOCK - 1) // BLOCK
-    partial = np.zeros((blocks, count, nb))
-    for t in numba.prange(blocks):
-        lo = t * BLOCK
-        hi = min(rows, lo + BLOCK)
-        acc = np.zeros(nb)
+@numba.njit(nogil=True, cache=True)
+def _project_bands(lo, hi, basis, count, w):
+    nb = w.shape[1]
+    out = np.zeros((count, nb))
+    acc = np.zeros(nb)
+    for start in range(lo, hi, BLOCK):
+        stop = min(hi, start + BLOCK)
         for i in range(count):
             acc[:] = 0.0
-            for u in range(lo, hi):
+            for u in range(start, stop):
                 for b in range(nb):
                     acc[b] += np.float64(basis[i, u, b]) * np.float64(w[u, b])
-            partial[t, i] = acc
-    return partial.sum(axis=0)
+            for b in range(nb):
+                out[i, b] += acc[b]
+    return out
 
 
-@numba.njit(parallel=True, cache=True, fastmath={"reassoc", "contract"})
-def _project_rows(basis, count, w):
-    rows = w.shape[0]
-    blocks = (rows + BLOCK - 1) // BLOCK
-    partial = np.zeros((blocks, count))
-    for t in numba.prange(blocks):
-        lo = t * BLOCK
-        hi = min(rows, lo + BLOCK)
+@numba.njit(nogil=True, cache=True, fastmath={"reassoc", "contract"})
+def _project_rows(lo, hi, basis, count, w):
+    out = np.zeros((count, 1))
+    for start in range(lo, hi, BLOCK):
+        stop = min(hi, start + BLOCK)
         for i in range(count):
             acc = 0.0
-            for u in range(lo, hi):
+            for u in range(start, stop):
                 acc += np.float64(basis[i, u]) * np.float64(w[u])
-            partial[t, i] = acc
-    return partial.sum(axis=0)
+            out[i, 0] += acc
+    return out
 
 
 def project(basis: np.ndarray, count: int, w: np.ndarray) -> np.ndarray:
     """Dot products of ``w`` (unknowns, bands) with the first ``count`` vectors of ``basis``
     (restart + 1, unknowns, bands), per band, accumulated in float64: (count, bands)."""
     if w.shape[1] == 1:
-        return _project_rows(basis[..., 0], count, w[:, 0])[:, None]
-    return _project_bands(basis, count, w)
+        parts = run_blocks(_project_rows, w.shape[0], (basis[..., 0], count, w[:, 0]))
+    else:
+        parts = run_blocks(_project_bands, w.shape[0], (basis, count, w))
+    return np.sum(parts, axis=0)
 
 
-@numba.njit(parallel=True, cache=True)
-def _subtract_bands(basis, count, c, w):
-    rows, nb = w.shape
-    blocks = (rows + BLOCK - 1) // BLOCK
-    partial = np.zeros((blocks, nb))
-    for t in numba.prange(blocks):
-        lo = t * BLOCK
-        hi = min(rows, lo + BLOCK)
-        acc = np.zeros(nb)
-        for u in range(lo, hi):
-            for i in range(count):
-                for b in range(nb):
-                    w[u, b] -= c[i, b] * basis[i, u, b]
+@numba.njit(nogil=True, cache=True)
+def _subtract_bands(lo, hi, basis, count, c, w):
+    nb = w.shape[1]
+    acc = np.zeros(nb)
+    for u in range(lo, hi):
+        for i in range(count):
             for b in range(nb):
-                acc[b] += np.float64(w[u, b]) * np.float64(w[u, b])
-        partial[t] = acc
-    return partial.sum(axis=0)
+                w[u, b] -= c[i, b] * basis[i, u, b]
+        for b in range(nb):
+            acc[b] += np.float64(w[u, b]) * np.float64(w[u, b])
+    return acc
 
 
-@numba.njit(parallel=True, cache=True, fastmath={"reassoc", "contract"})
-def _subtract_rows(basis, count, c, w):
-    rows = w.shape[0]
-    blocks = (rows + BLOCK - 1) // BLOCK
-    partial = np.zeros(blocks)
-    for t in numba.prange(blocks):
-        lo = t * BLOCK
-        hi = min(rows, lo + BLOCK)
+@numba.njit(nogil=True, cache=True, fastmath={"reassoc", "contract"})
+def _subtract_rows(lo, hi, basis, count, c, w):
+    acc = 0.0
+    for start in range(lo, hi, BLOCK):
+        stop = min(hi, start + BLOCK)
         for i in range(count):
             ci = c[i]
-            for u in range(lo, hi):
+            for u in range(start, stop):
                 w[u] -= ci * basis[i, u]
-        acc = 0.0
-        for u in range(lo, hi):
+        for u in range(start, stop):
             acc += np.float64(w[u]) * np.float64(w[u])
-        partial[t] = acc
-    return np.array([partial.sum()])
+    return np.array([acc])
 
 
 def subtract(basis: np.ndarray, count: int, c: np.ndarray, w: np.ndarray) -> np.ndarray:
     """``w -= sum_i c_i v_i`` per band, in place (``c`` (count, bands) in the type of ``w``);
     returns ``|w|^2`` per band, accumulated in float64."""
     if w.shape[1] == 1:
-        return _subtract_rows(basis[..., 0], count, np.ascontiguousarray(c[:, 0]), w[:, 0])
-    return _subtract_bands(basis, count, c, w)
+        parts = run_blocks(_subtract_rows, w.shape[0],
+                           (basis[..., 0], count, np.ascontiguousarray(c[:, 0]), w[:, 0]))
+    else:
+        parts = run_blocks(_subtract_bands, w.shape[0], (basis, count, c, w))
+    return np.sum(parts, axis=0)
 
 
-@numba.njit(parallel=True, cache=True, fastmath={"reassoc", "contract"})
-def _difference_norms(a, b):
-    rows = a.shape[0]
-    blocks = (rows + BLOCK - 1) // BLOCK
-    partial = np.zeros(blocks)
-    for t in numba.prange(blocks):
-        lo = t * BLOCK
-        hi = min(rows, lo + BLOCK)
-        acc = 0.0
-        for u in range(lo, hi):
-            d = np.float64(a[u])
-            if b is not None:
-                d -= np.float64(b[u])
-            acc += d * d
-        partial[t] = acc
-    return np.sqrt(partial.sum())
+@numba.njit(nogil=True, cache=True)
+def _difference_squares(lo, hi, a, b, subtract):
+    nb = a.shape[1]
+    acc = np.zeros(nb)
+    for u in range(lo, hi):
+        for k in range(nb):
+            d = np.float64(a[u, k])
+            if subtract:
+                d -= np.float64(b[u, k])
+            acc[k] += d * d
+    return acc
 
 
-@numba.njit(parallel=True, cache=True)
-def _difference_norms_bands(a, b):
-    rows, nb = a.shape
-    blocks = (rows + BLOCK - 1) // BLOCK
-    partial = np.zeros((blocks, nb))
-    for t in numba.prange(blocks):
-        lo = t * BLOCK
-        hi = min(rows, lo + BLOCK)
-        acc = np.zeros(nb)
-        for u in range(lo, hi):
-            for k in range(nb):
-                d = np.float64(a[u, k])
-                if b is not None:
-                    d -= np.float64(b[u, k])
-                acc[k] += d * d
-        partial[t] = acc
-    return np.sqrt(partial.sum(axis=0))
+@numba.njit(nogil=True, cache=True, fastmath={"reassoc", "contract"})
+def _difference_squares_rows(lo, hi, a, b, subtract):
+    acc = 0.0
+    for u in range(lo, hi):
+        d = np.float64(a[u])
+        if subtract:
+            d -= np.float64(b[u])
+        acc += d * d
+    return np.array([acc])
 
 
 def difference_norms(a: np.ndarray, b: np.ndarray | None) -> np.ndarray:
     """Euclidean norm of each column of ``a - b`` (``a`` when ``b`` is None), arrays
     (unknowns, bands), accumulated in float64: (bands,)."""
+    subtract = b is not None
+    b = a if b is None else b
     if a.shape[1] == 1:
-        return np.array([_difference_norms(a[:, 0], None if b is None else b[:, 0])])
-    return _difference_norms_bands(a, b)
+        parts = run_blocks(_difference_squares_rows, a.shape[0], (a[:, 0], b[:, 0], subtract))
+    else:
+        parts = run_blocks(_difference_squares, a.shape[0], (a, b, subtract))
+    return np.sqrt(np.sum(parts, axis=0))
 
 
 def norms(x: np.ndarray) -> np.ndarray:
@@ -158,62 +142,77 @@ def norms(x: np.ndarray) -> np.ndarray:
     return difference_norms(x, None)
 
 
-@numba.njit(parallel=True, cache=True)
-def _combine_bands(basis, count, y, x):
-    rows, nb = x.shape
-    blocks = (rows + BLOCK - 1) // BLOCK
-    for t in numba.prange(blocks):
-        lo = t * BLOCK
-        hi = min(rows, lo + BLOCK)
-        for u in range(lo, hi):
-            for i in range(count):
-                for b in range(nb):
-                    x[u, b] += y[i, b] * basis[i, u, b]
+@numba.njit(nogil=True, cache=True)
+def _combine_bands(lo, hi, basis, count, y, x):
+    nb = x.shape[1]
+    for u in range(lo, hi):
+        for i in range(count):
+            for b in range(nb):
+                x[u, b] += y[i, b] * basis[i, u, b]
 
 
-@numba.njit(parallel=True, cache=True)
-def _combine_rows(basis, count, y, x):
-    rows = x.shape[0]
-    blocks = (rows + BLOCK - 1) // BLOCK
-    for t in numba.prange(blocks):
-        lo = t * BLOCK
-        hi = min(rows, lo + BLOCK)
+@numba.njit(nogil=True, cache=True)
+def _combine_rows(lo, hi, basis, count, y, x):
+    for start in range(lo, hi, BLOCK):
+        stop = min(hi, start + BLOCK)
         for i in range(count):
             yi = y[i]
-            for u in range(lo, hi):
+            for u in range(start, stop):
                 x[u] += yi * basis[i, u]
 
 
 def combine(basis: np.ndarray, count: int, y: np.ndarray, x: np.ndarray) -> None:
     """``x += sum_i y_i v_i`` per band, in place (``y`` (count, bands) float64)."""
     if x.shape[1] == 1:
-        _combine_rows(basis[..., 0], count, np.ascontiguousarray(y[:, 0]), x[:, 0])
+        run_blocks(_combine_rows, x.shape[0],
+                   (basis[..., 0], count, np.ascontiguousarray(y[:, 0]), x[:, 0]))
     else:
-        _combine_bands(basis, count, y, x)
+        run_blocks(_combine_bands, x.shape[0], (basis, count, y, x))
 
 
-@numba.njit(parallel=True, cache=True)
+@numba.njit(nogil=True, cache=True)
+def _scaled_difference(lo, hi, a, b, inv, out):
+    nb = a.shape[1]
+    for u in range(lo, hi):
+        for k in range(nb):
+            out[u, k] = (a[u, k] - b[u, k]) * inv[k]
+
+
 def scaled_difference(a, b, scale, out):
     """``out = (a - b) / scale`` per band (0 where ``scale`` is 0), cast to the type of
     ``out``; returns ``out``."""
-    rows, nb = a.shape
-    inv = np.zeros(nb)
-    for k in range(nb):
-        if scale[k] > 0:
-            inv[k] = 1.0 / scale[k]
-    for u in numba.prange(rows):
-        for k in range(nb):
-            out[u, k] = (a[u, k] - b[u, k]) * inv[k]
+    scale = np.asarray(scale, dtype=np.float64)
+    inv = np.where(scale > 0, 1.0 / np.where(scale > 0, scale, 1.0), 0.0)
+    run_blocks(_scaled_difference, a.shape[0], (a, b, inv, out))
     return out
 
 
-@numba.njit(parallel=True, cache=True)
-def add_scaled(x, d, scale):
-    """``x += d * scale`` per band, in place, in the type of ``x``."""
-    rows, nb = x.shape
-    for u in numba.prange(rows):
+@numba.njit(nogil=True, cache=True)
+def _add_scaled(lo, hi, x, d, scale):
+    nb = x.shape[1]
+    for u in range(lo, hi):
         for k in range(nb):
             x[u, k] += d[u, k] * scale[k]
+
+
+def add_scaled(x, d, scale):
+    """``x += d * scale`` per band, in place, in the type of ``x``."""
+    run_blocks(_add_scaled, x.shape[0], (x, d, np.asarray(scale, dtype=np.float64)))
+
+
+@numba.njit(nogil=True, cache=True)
+def _scale_columns(lo, hi, x, factor, out):
+    nb = x.shape[1]
+    for u in range(lo, hi):
+        for k in range(nb):
+            out[u, k] = x[u, k] * factor[k]
+
+
+def scale_columns(x: np.ndarray, factor: np.ndarray, out: np.ndarray) -> np.ndarray:
+    """``out = x * factor`` per band (``factor`` (bands,) float64), cast to the type of
+    ``out``; ``out`` may be ``x``."""
+    run_blocks(_scale_columns, x.shape[0], (x, np.asarray(factor, dtype=np.float64), out))
+    return out
 
 
 def _precondition(preconditioners, v: np.ndarray) -> np.ndarray:
@@ -279,7 +278,7 @@ def gmres(matvec, rhs: np.ndarray, *, tolerance: np.ndarray, max_iterations: int
     beta = b_norm.copy()
     while np.any(active) and total < max_iterations:
         scale = np.where(active, 1.0 / np.where(active, beta, 1.0), 0.0)
-        np.multiply(r, scale, out=basis[0], casting="unsafe")
+        scale_columns(r, scale, basis[0])
         h = np.zeros((restart + 1, restart, nb))
         cs = np.zeros((restart, nb))
         sn = np.zeros((restart, nb))
@@ -298,7 +297,7 @@ def gmres(matvec, rhs: np.ndarray, *, tolerance: np.ndarray, max_iterations: int
             h[: j + 1, j] = c
             h[j + 1, j] = w_norm
             inv = np.where(running & (w_norm > 0), 1.0 / np.where(w_norm > 0, w_norm, 1.0), 0.0)
-            np.multiply(w, inv, out=w, casting="unsafe")
+            scale_columns(w, inv, w)
             for i in range(j):
                 t = cs[i] * h[i, j] + sn[i] * h[i + 1, j]
                 h[i + 1, j] = -sn[i] * h[i, j] + cs[i] * h[i + 1, j]

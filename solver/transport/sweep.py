@@ -17,7 +17,7 @@ closed by one relation per axis between the voxel average and its faces,
   stays linear (GMRES and orders of scattering see the same operator) and positive.
 
 Either way the balance above holds per voxel and direction, so the energy tallies close to the
-iteration tolerance.  Directions are swept independently (in parallel).
+iteration tolerance.  Directions are swept independently, shared out over threads.
 
 Bands share the geometry and the sweep order; only their coefficients differ.  Every array
 therefore carries the band axis last and contiguous, and the innermost loop runs over the bands
@@ -29,6 +29,8 @@ from __future__ import annotations
 
 import numba
 import numpy as np
+
+from solver.transport.threads import run_strided
 
 SCHEMES = {"step": 0, "exponential": 1}
 
@@ -84,54 +86,26 @@ def exponential_weights(sigma_t: np.ndarray, spacing: np.ndarray,
     return out
 
 
-# FMA contraction only: no reassociation, and NaN/inf semantics as written
-@numba.njit(parallel=True, cache=True, fastmath={"contract"})
-def sweep(coef, signs, sigma_t, material, source, inflow_x, inflow_y, inflow_z,
-          object_out, object_pair, psi, out_x, out_y, out_z, out_obj, scheme, rho, rho_index):
-    """Sweep every direction once, for every band of a batch.
+# FMA contraction only: no reassociation, and NaN/inf semantics as written.  Serial and free of
+# the GIL: :func:`sweep` runs it on several threads, each on its own share of the directions (a
+# serial kernel with plain loops compiles in a fraction of the time of a ``parallel=True`` one
+# with array expressions, and the compile is what the first run of a scene waits for).
+@numba.njit(nogil=True, cache=True, fastmath={"contract"})
+def sweep_directions(first, stride, coef, signs, sigma_t, material, source, inflow_x, inflow_y,
+                     inflow_z, object_out, object_pair, psi, out_x, out_y, out_z, out_obj,
+                     scheme, rho, rho_index):
+    """Sweep the directions ``first, first + stride, ...`` of every band of a batch.
 
-    All floating arrays share one type (float32 or float64); the last axis of every array with
-    ``bands`` in its shape is the band.
-
-    Parameters
-    ----------
-    coef : numpy.ndarray
-        (N, 3) a_d = |Omega_d| / Delta_d in [m^-1].
-    signs : numpy.ndarray
-        (N, 3) int64, +1 or -1: the sign of Omega_d (the sweep order along each axis).
-    sigma_t : numpy.ndarray
-        (nx, ny, nz, bands) extinction coefficient in [m^-1].
-    material : numpy.ndarray
-        (nx, ny, nz) int32, 0 for medium.
-    source : numpy.ndarray
-        (N, nx, ny, nz, bands) volume source in [W m^-3 sr^-1].
-    inflow_x, inflow_y, inflow_z : numpy.ndarray
-        (N, ny, nz, bands), (N, nx, nz, bands), (N, nx, ny, bands): radiance entering through
-        the upwind domain face of each axis for each direction, in [W m^-2 sr^-1].
-    object_out : numpy.ndarray
-        (6, nx, ny, nz, bands) radiance leaving each face of each object voxel, [W m^-2 sr^-1].
-    object_pair : numpy.ndarray
-        (6, nx, ny, nz) int32: for a medium voxel whose neighbour across face f is an object
-        voxel, the index of that voxel face pair in ``out_obj``; -1 elsewhere.
-    psi : numpy.ndarray
-        (N, nx, ny, nz, bands) output: voxel-average radiance, [W m^-2 sr^-1]; zero in objects.
-    out_x, out_y, out_z : numpy.ndarray
-        Outputs shaped like the inflows: radiance leaving through the downwind domain face.
-    out_obj : numpy.ndarray
-        (N, pairs, bands) output: radiance leaving medium voxels towards object faces (written
-        for the directions that travel towards the object, zero for the others).
-    scheme : int
-        A value of :data:`SCHEMES`.
-    rho : numpy.ndarray
-        (3, K, nx, ny, nz, bands) inverse exponential weights per axis, direction-cosine class,
-        voxel and band, from :func:`exponential_weights` (unused by the step scheme).
-    rho_index : numpy.ndarray
-        (N, 3) int64: the class of |Omega_d| of each direction and axis.
+    The arguments after ``stride`` are those of :func:`sweep`; only the outputs of the swept
+    directions are written.
     """
     n_dir = coef.shape[0]
     nx, ny, nz, nb = sigma_t.shape
     n_pairs = out_obj.shape[1]
-    for m in numba.prange(n_dir):
+    face_x = np.empty((ny, nz, nb), dtype=psi.dtype)
+    face_y = np.empty((nz, nb), dtype=psi.dtype)
+    face_z = np.empty(nb, dtype=psi.dtype)
+    for m in range(first, n_dir, stride):
         ax, ay, az = coef[m, 0], coef[m, 1], coef[m, 2]
         sx, sy, sz = signs[m, 0], signs[m, 1], signs[m, 2]
         cx, cy, cz = rho_index[m, 0], rho_index[m, 1], rho_index[m, 2]
@@ -139,20 +113,26 @@ def sweep(coef, signs, sigma_t, material, source, inflow_x, inflow_y, inflow_z,
         dnx = 1 if sx > 0 else 0
         dny = 3 if sy > 0 else 2
         dnz = 5 if sz > 0 else 4
-        out_obj[m] = 0.0
-        face_x = inflow_x[m].copy()
-        face_y = np.empty((nz, nb), dtype=psi.dtype)
-        face_z = np.empty(nb, dtype=psi.dtype)
+        for q in range(n_pairs):
+            for b in range(nb):
+                out_obj[m, q, b] = 0.0
+        for j in range(ny):
+            for k in range(nz):
+                for b in range(nb):
+                    face_x[j, k, b] = inflow_x[m, j, k, b]
         for ii in range(nx):
             i = ii if sx > 0 else nx - 1 - ii
             for jj in range(ny):
                 j = jj if sy > 0 else ny - 1 - jj
                 if jj == 0:
-                    face_y[:] = inflow_y[m, i]
+                    for k in range(nz):
+                        for b in range(nb):
+                            face_y[k, b] = inflow_y[m, i, k, b]
                 for kk in range(nz):
                     k = kk if sz > 0 else nz - 1 - kk
                     if kk == 0:
-                        face_z[:] = inflow_z[m, i, j]
+                        for b in range(nb):
+                            face_z[b] = inflow_z[m, i, j, b]
                     if material[i, j, k] != 0:
                         for b in range(nb):
                             psi[m, i, j, k, b] = 0.0
@@ -206,19 +186,76 @@ def sweep(coef, signs, sigma_t, material, source, inflow_x, inflow_y, inflow_z,
                     if n_pairs > 0 and material[i, j, k] == 0:
                         q = object_pair[dnx, i, j, k]
                         if q >= 0:
-                            out_obj[m, q] = face_x[j, k]
+                            for b in range(nb):
+                                out_obj[m, q, b] = face_x[j, k, b]
                         q = object_pair[dny, i, j, k]
                         if q >= 0:
-                            out_obj[m, q] = face_y[k]
+                            for b in range(nb):
+                                out_obj[m, q, b] = face_y[k, b]
                         q = object_pair[dnz, i, j, k]
                         if q >= 0:
-                            out_obj[m, q] = face_z
+                            for b in range(nb):
+                                out_obj[m, q, b] = face_z[b]
                     if kk == nz - 1:
-                        out_z[m, i, j] = face_z
+                        for b in range(nb):
+                            out_z[m, i, j, b] = face_z[b]
                 # the y faces leaving the box, once the last j of this i is done
                 if jj == ny - 1:
-                    out_y[m, i] = face_y
-        out_x[m] = face_x
+                    for k in range(nz):
+                        for b in range(nb):
+                            out_y[m, i, k, b] = face_y[k, b]
+        for j in range(ny):
+            for k in range(nz):
+                for b in range(nb):
+                    out_x[m, j, k, b] = face_x[j, k, b]
+
+
+def sweep(coef, signs, sigma_t, material, source, inflow_x, inflow_y, inflow_z, object_out,
+          object_pair, psi, out_x, out_y, out_z, out_obj, scheme, rho, rho_index) -> None:
+    """Sweep every direction once, for every band of a batch, the directions shared out over
+    :func:`solver.transport.threads.thread_count` threads.
+
+    All floating arrays share one type (float32 or float64) except ``rho`` (float32); the last
+    axis of every array with ``bands`` in its shape is the band.
+
+    Parameters
+    ----------
+    coef : numpy.ndarray
+        (N, 3) a_d = |Omega_d| / Delta_d in [m^-1].
+    signs : numpy.ndarray
+        (N, 3) int64, +1 or -1: the sign of Omega_d (the sweep order along each axis).
+    sigma_t : numpy.ndarray
+        (nx, ny, nz, bands) extinction coefficient in [m^-1].
+    material : numpy.ndarray
+        (nx, ny, nz) int32, 0 for medium.
+    source : numpy.ndarray
+        (N, nx, ny, nz, bands) volume source in [W m^-3 sr^-1].
+    inflow_x, inflow_y, inflow_z : numpy.ndarray
+        (N, ny, nz, bands), (N, nx, nz, bands), (N, nx, ny, bands): radiance entering through
+        the upwind domain face of each axis for each direction, in [W m^-2 sr^-1].
+    object_out : numpy.ndarray
+        (6, nx, ny, nz, bands) radiance leaving each face of each object voxel, [W m^-2 sr^-1].
+    object_pair : numpy.ndarray
+        (6, nx, ny, nz) int32: for a medium voxel whose neighbour across face f is an object
+        voxel, the index of that voxel face pair in ``out_obj``; -1 elsewhere.
+    psi : numpy.ndarray
+        (N, nx, ny, nz, bands) output: voxel-average radiance, [W m^-2 sr^-1]; zero in objects.
+    out_x, out_y, out_z : numpy.ndarray
+        Outputs shaped like the inflows: radiance leaving through the downwind domain face.
+    out_obj : numpy.ndarray
+        (N, pairs, bands) output: radiance leaving medium voxels towards object faces (written
+        for the directions that travel towards the object, zero for the others).
+    scheme : int
+        A value of :data:`SCHEMES`.
+    rho : numpy.ndarray
+        (3, K, nx, ny, nz, bands) inverse exponential weights per axis, direction-cosine class,
+        voxel and band, from :func:`exponential_weights` (unused by the step scheme).
+    rho_index : numpy.ndarray
+        (N, 3) int64: the class of |Omega_d| of each direction and axis.
+    """
+    args = (coef, signs, sigma_t, material, source, inflow_x, inflow_y, inflow_z, object_out,
+            object_pair, psi, out_x, out_y, out_z, out_obj, scheme, rho, rho_index)
+    run_strided(sweep_directions, coef.shape[0], args)
 
 
 def sweep_geometry(directions: np.ndarray, spacing: np.ndarray, dtype) -> tuple:

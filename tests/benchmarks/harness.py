@@ -16,6 +16,7 @@ import platform
 import queue
 import resource
 import sys
+import threading
 import time
 import tomllib
 import traceback
@@ -211,16 +212,35 @@ def sweep_work(function, args: tuple, kwargs: dict) -> int:
     The kernel writes one voxel-average radiance per voxel, direction and band it sweeps, so
     the work is the size of that output: the argument named ``psi``; failing that the volume
     source ``source``; failing that the largest floating-point argument of 4 or more
-    dimensions.  A kernel that sweeps several bands in one call counts all of them.
+    dimensions.  A kernel that sweeps several bands in one call counts all of them; one that
+    sweeps the directions ``first, first + stride, ...`` (one thread's share) counts those.
     """
     bound = dict(zip(inspect.signature(function).parameters, args, strict=False)) | kwargs
+    size = 0
     for name in ("psi", "source"):
         value = bound.get(name)
         if isinstance(value, np.ndarray) and value.ndim >= 4:
-            return int(value.size)
-    fields = [v.size for v in bound.values()
-              if isinstance(v, np.ndarray) and v.ndim >= 4 and v.dtype.kind == "f"]
-    return int(max(fields, default=0))
+            size = int(value.size)
+            break
+    else:
+        fields = [v.size for v in bound.values()
+                  if isinstance(v, np.ndarray) and v.ndim >= 4 and v.dtype.kind == "f"]
+        size = int(max(fields, default=0))
+    if "first" in bound and "stride" in bound and isinstance(bound.get("psi"), np.ndarray):
+        n = bound["psi"].shape[0]
+        return size * len(range(int(bound["first"]), n, int(bound["stride"]))) // max(n, 1)
+    return size
+
+
+def _union_seconds(spans: list) -> float:
+    """Length of the union of time intervals ``(t0, t1)`` [s]: calls made side by side on
+    several threads count once."""
+    total, end = 0.0, -np.inf
+    for t0, t1 in sorted(spans):
+        if t1 > end:
+            total += t1 - max(t0, end)
+            end = t1
+    return total
 
 
 class SweepClock:
@@ -241,6 +261,7 @@ class SweepClock:
     def __init__(self, prefix: str = SWEEP_PREFIX) -> None:
         self.prefix = prefix
         self.kernels: dict[str, dict] = {}
+        self.lock = threading.Lock()
 
     @property
     def calls(self) -> int:
@@ -268,12 +289,17 @@ class SweepClock:
                 return call(dispatcher, *args, **kwargs)
             t0 = time.perf_counter()
             out = call(dispatcher, *args, **kwargs)
-            seconds = time.perf_counter() - t0
-            record = clock.kernels.setdefault(
-                name, {"calls": 0, "seconds": 0.0, "work": 0, "callers": set()})
-            record["calls"] += 1
-            record["seconds"] += seconds
-            record["work"] += sweep_work(dispatcher.py_func, args, kwargs)
+            t1 = time.perf_counter()
+            with clock.lock:
+                record = clock.kernels.setdefault(
+                    name, {"calls": 0, "seconds": 0.0, "work": 0, "callers": set(), "spans": []})
+                # a kernel run on several threads at once is one call, its time the union
+                bound = dict(zip(inspect.signature(dispatcher.py_func).parameters, args,
+                                 strict=False))
+                record["calls"] += int(bound.get("first", 0) == 0)
+                record["spans"].append((t0, t1))
+                record["seconds"] = _union_seconds(record["spans"])
+                record["work"] += sweep_work(dispatcher.py_func, args, kwargs)
             record["callers"].add(sys._getframe(1).f_globals.get("__name__", "?"))
             return out
 
@@ -288,7 +314,8 @@ class SweepClock:
 
     def figures(self) -> dict:
         """Plain figures (picklable): per kernel and in total."""
-        kernels = {name: {**k, "callers": sorted(k["callers"])}
+        kernels = {name: {**{key: v for key, v in k.items() if key != "spans"},
+                          "callers": sorted(k["callers"])}
                    for name, k in self.kernels.items()}
         return {"kernels": kernels, "calls": self.calls, "seconds": self.seconds,
                 "work": self.work}

@@ -32,8 +32,6 @@ from solver.transport.firstcollision import (
 from solver.transport.iterate import (
     BandSolution,
     Workspace,
-    batch_size,
-    object_pair_count,
     solve_bands,
 )
 from solver.transport.uncollided import Uncollided, cast_uncollided
@@ -152,8 +150,9 @@ def _band_setup(problem: Problem, unc: Uncollided, kernels: list, band: int,
     return bp, leaving, unc_fraction, float(np.linalg.norm(bp.first_source))
 
 
-def _batches(problem: Problem, opts, available: int) -> list:
-    """The bands of each batch, in increasing wavelength.
+def _batches(problem: Problem, size: int) -> list:
+    """The bands of each batch of ``size`` bands (the memory estimate's), in increasing
+    wavelength.
 
     Without inelastic processes the bands are independent and share a batch (as many as fit
     in memory); with them each band needs the emission of every shorter band, so each band is
@@ -162,10 +161,6 @@ def _batches(problem: Problem, opts, available: int) -> list:
     nb = problem.nbands
     if problem.inelastic.names:
         size = 1
-    else:
-        size = batch_size(problem.geometry.shape, len(problem.weights), nb,
-                          object_pair_count(problem.geometry.material), opts.method,
-                          opts.precision, available=available)
     return [list(range(start, min(nb, start + size))) for start in range(0, nb, size)]
 
 
@@ -207,7 +202,7 @@ def _march(scene: Scene, *, radiance: bool, progress) -> Result:
     bands = []
     previous = None
     workspace = Workspace()
-    for batch in _batches(problem, opts, limit.bytes):
+    for batch in _batches(problem, memory.batch):
         setups = [_band_setup(problem, unc, kernels, band, inelastic.handed[band])
                   for band in batch]
         solutions = solve_bands([s[0] for s in setups], method=opts.method,
@@ -215,7 +210,7 @@ def _march(scene: Scene, *, radiance: bool, progress) -> Result:
                                 scheme=opts.scheme, precision=opts.precision,
                                 acceleration=opts.acceleration,
                                 guess=_guess(previous, [s[3] for s in setups]),
-                                workspace=workspace)
+                                workspace=workspace, restart=memory.restart)
         # the workspace's arrays are the next batch's: keep a copy of the last state
         previous = (solutions[-1].state.copy(), setups[-1][3])
         for band, (_, leaving, unc_fraction, _), sol in zip(batch, setups, solutions,

@@ -24,7 +24,12 @@ import numpy as np
 from solver.grid import build_geometry
 from solver.quadrature import DIRECTION_SIZES, make_directions
 from solver.scene import PointSource, Scene, SceneError
-from solver.transport.iterate import MAX_RESTART, batch_size, transport_memory_bytes
+from solver.transport.iterate import (
+    MAX_RESTART,
+    batch_size,
+    restart_that_fits,
+    transport_memory_bytes,
+)
 from solver.transport.sweep import direction_classes
 from solver.transport.uncollided import point_source_subdivision
 
@@ -64,6 +69,12 @@ class MemoryEstimate:
     bands : int
     method : str
         ``solver.method``.
+    batch : int
+        Bands solved side by side (:func:`solver.transport.iterate.batch_size`).
+    restart : int
+        GMRES basis size: :data:`~solver.transport.iterate.MAX_RESTART`, or fewer vectors
+        (down to :data:`~solver.transport.iterate.MIN_RESTART`) when the full basis would not
+        fit in the limit with everything else.  The solve uses these two.
     """
 
     parts: dict = field(default_factory=dict)
@@ -71,6 +82,8 @@ class MemoryEstimate:
     directions: int = 1
     bands: int = 1
     method: str = "krylov"
+    batch: int = 1
+    restart: int = MAX_RESTART
 
     @property
     def total(self) -> int:
@@ -85,7 +98,8 @@ class MemoryEstimate:
 
     def as_info(self) -> dict:
         """The estimate as plain numbers, for ``result.info["memory"]``."""
-        return {"estimate_bytes": self.total, "parts_bytes": dict(self.parts)}
+        return {"estimate_bytes": self.total, "parts_bytes": dict(self.parts),
+                "batch_bands": self.batch, "gmres_restart": self.restart}
 
 
 @dataclass(frozen=True)
@@ -119,6 +133,7 @@ class _Sizes:
     components: int
     processes: int
     object_pairs: int
+    objects: int
     points: tuple
     beams: int
     beam_rays_per_pixel: int
@@ -321,6 +336,7 @@ def _sizes(scene: Scene, radiance: bool, available: int) -> _Sizes:
         components=PHASE_COMPONENTS.get(model, 2),
         processes=len(scene.fluorescence.processes),
         object_pairs=_object_pairs(geometry.material),
+        objects=int(np.count_nonzero(geometry.material)),
         points=points,
         beams=len(scene.sources) - len(points),
         beam_rays_per_pixel=opts.beam_rays_per_pixel,
@@ -372,7 +388,7 @@ def _estimate(s: _Sizes) -> MemoryEstimate:
     # the casting: total, the source's own and per-thread private tallies (deposit, track,
     # object hits), plus each source's deposit and mean direction kept for first collision
     threads = max(RAY_THREADS_MIN, numba.get_num_threads())
-    per_tally = 8 * band_cells + 3 * cells + nb * faces
+    per_tally = 2 * band_cells + 3 * cells + nb * faces + 6 * nb * s.objects
     uncollided = REAL * ((2 + threads) * per_tally + sources * (band_cells + 4 * cells))
     # origins, directions, cells and weights of every ray, with the face-aim temporaries
     rays = REAL * 12 * _rays(s)
@@ -381,14 +397,21 @@ def _estimate(s: _Sizes) -> MemoryEstimate:
     # bands are solved in batches sized to the memory (one at a time with inelastic processes)
     batch = 1 if s.processes else batch_size(s.shape, n, nb, s.object_pairs, s.method,
                                              s.precision, available=s.available)
-    transport = transport_memory_bytes(cells, n, batch, s.object_pairs, s.method, s.precision,
-                                       s.restart, classes=s.magnitudes)
     radiance = REAL * 2 * nb * n * cells if s.radiance else 0
     result = REAL * ((1 + s.components) * band_cells + 2 * cells)
     parts = {"fields": fields, "uncollided": uncollided, "rays": rays,
-             "first_scattering": first, "transport": transport, "radiance": radiance,
-             "result": result, "runtime": RUNTIME_BYTES}
-    return MemoryEstimate({k: int(v) for k, v in parts.items()}, s.shape, n, nb, s.method)
+             "first_scattering": first, "radiance": radiance, "result": result,
+             "runtime": RUNTIME_BYTES}
+    restart = s.restart
+    if s.method == "krylov":
+        # a smaller basis where the full one would not fit beside everything else
+        budget = s.available - sum(parts.values())
+        restart = min(s.restart, restart_that_fits(cells, n, batch, s.object_pairs,
+                                                   s.precision, budget, s.magnitudes))
+    parts["transport"] = transport_memory_bytes(cells, n, batch, s.object_pairs, s.method,
+                                                s.precision, restart, classes=s.magnitudes)
+    return MemoryEstimate({k: int(v) for k, v in parts.items()}, s.shape, n, nb, s.method,
+                          batch=batch, restart=restart)
 
 
 def _changes_that_fit(s: _Sizes, quadrature: str, limit: int) -> list[str]:
@@ -420,7 +443,8 @@ def _largest_shape_that_fits(s: _Sizes, limit: int) -> tuple | None:
         spacing = s.spacing * np.asarray(s.shape) / np.asarray(shape)
         trial = _replace(
             s, shape=shape, spacing=spacing,
-            object_pairs=int(round(s.object_pairs * scale**2)))
+            object_pairs=int(round(s.object_pairs * scale**2)),
+            objects=int(round(s.objects * scale**3)))
         if _estimate(trial).total <= limit:
             return shape
     return None

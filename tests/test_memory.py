@@ -58,12 +58,12 @@ def test_orders_of_scattering_need_less_than_gmres():
 
 def test_refusal_names_the_keys_and_changes_that_fit():
     scene = _cube(64, directions=302, bands=16)
-    limit = MemoryLimit(10 * GIB, "available RAM")
+    limit = MemoryLimit(7 * GIB, "available RAM")
     with pytest.raises(solver.SceneError) as err:
         check_memory(scene, limit=limit)
     message = str(err.value)
     assert message.startswith("grid.shape [64, 64, 64] with quadrature.directions = 302")
-    assert "10.0 GiB are available (available RAM)" in message
+    assert "7.0 GiB are available (available RAM)" in message
     assert "quadrature.directions = " in message and 'solver.method = "orders"' in message
     # every change offered fits, by the estimator itself
     offered = message.split(": use ", 1)[1]
@@ -183,3 +183,27 @@ def test_cordis_run_refuses_a_scene_that_does_not_fit(tmp_path, monkeypatch, cap
     assert err.startswith("cordis: error: grid.shape [64, 64, 64] with quadrature.directions = 302")
     assert "1.0 GiB are available (cgroup memory.max)" in err
     assert not (tmp_path / "out").exists()
+
+
+def test_a_short_memory_shrinks_the_gmres_basis_and_the_solve_still_converges(monkeypatch):
+    """Between the full basis and a refusal the solve keeps fewer GMRES vectors: the estimate
+    says how many, the solve uses that many, and the answer is the full-basis answer."""
+    scene = _cube(12, bands=1)  # one band: the batch cannot shrink instead
+    full = estimate_memory(scene, limit=MemoryLimit(64 * GIB, "available RAM"))
+    assert full.restart == solver.transport.iterate.MAX_RESTART
+    basis_vector = full.parts["transport"] / (full.restart + 3 + 6)  # a rough upper bound
+    tight = MemoryLimit(int(full.total - 8 * basis_vector), "RLIMIT_AS")
+    short = estimate_memory(scene, limit=tight)
+    assert solver.transport.iterate.MIN_RESTART <= short.restart < full.restart
+    assert short.total <= tight.bytes
+    monkeypatch.setattr(solver.march, "memory_limit", lambda **_: tight)
+    small_basis = solver.solve(scene)
+    assert small_basis.info["memory"]["gmres_restart"] == short.restart
+    monkeypatch.setattr(solver.march, "memory_limit",
+                        lambda **_: MemoryLimit(64 * GIB, "available RAM"))
+    reference = solver.solve(scene)
+    assert reference.info["memory"]["gmres_restart"] == full.restart
+    for name in ("absorbed", "scalar_irradiance"):
+        a, b = getattr(small_basis, name), getattr(reference, name)
+        assert abs(a - b).max() <= 1e-6 * abs(b).max()
+    assert small_basis.closure() < 1e-6

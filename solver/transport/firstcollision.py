@@ -105,7 +105,7 @@ def surface_emission(problem: Problem, unc: Uncollided, band: int):
         rho = problem.object_reflectance[band]
         for f in range(6):
             axis, side = divmod(f, 2)
-            hit = unc.object_hit[f, band]
+            hit = unc.object_hit_map(f, band)
             if not np.any(hit):
                 continue
             area = g.face_pixel_area(f)

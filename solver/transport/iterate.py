@@ -38,8 +38,9 @@ from solver.transport.operator import (
 )
 
 __all__ = ["ACCELERATIONS", "BandProblem", "BandSolution", "BatchSolution", "MAX_RESTART",
-           "PRECISIONS", "Workspace", "diffusion_preconditioners", "entering_norms",
-           "krylov_restart", "object_pair_count", "solve_bands", "transport_memory_bytes"]
+           "MIN_RESTART", "PRECISIONS", "Workspace", "diffusion_preconditioners", "entering_norms",
+           "krylov_restart", "object_pair_count", "restart_that_fits", "solve_bands",
+           "transport_memory_bytes"]
 
 #: Working floating type of the sweeps and the Krylov basis per ``solver.precision``.
 PRECISIONS = {"single": np.float32, "double": np.float64}
@@ -54,6 +55,9 @@ SINGLE_AIM = 0.1
 SIMD_BANDS = 8
 #: Largest GMRES basis; fewer vectors are kept when memory is short.
 MAX_RESTART = 20
+#: Smallest GMRES basis a solve is given when memory is short (below it restarts lose the
+#: convergence of the Krylov space; ``orders`` keeps one vector).
+MIN_RESTART = 5
 #: Share of the available memory the GMRES basis may take.
 BASIS_MEMORY_SHARE = 0.4
 
@@ -191,11 +195,12 @@ def transport_memory_bytes(cells: int, directions: int, bands: int, object_pairs
     double) and ``B = bands``, the batch holds, in [bytes]:
 
     - the band problems it is stacked from and the operator: first-collision sources
-      ``2 x 8 N C B`` (per band, and stacked), inverse exponential weights
-      ``4 x 3 K C B`` (``K`` distinct direction cosines, ~ N / 8 + 2 when not given), the
-      coefficients ``8 (2 + components) C B``;
-    - float64 iterates: ``x`` and its sweep (``2 x 8 U B``), the float64 scattering source of a
-      residual sweep (``8 N C B``);
+      ``2 x 8 N C B`` (per band, and stacked; ``8 N C`` for a batch of one band), inverse
+      exponential weights ``4 x 3 K C B`` (``K`` distinct direction cosines, ~ N / 8 + 2
+      when not given), the coefficients ``8 (2 + components) C B``;
+    - float64 iterates: ``x`` and its sweep (``2 x 8 U B``; the sweep of the first-collision
+      source ``f`` is built in the buffer of the sweep and not kept), the float64 scattering
+      source of a residual sweep (``8 N C B``);
     - the working type: the source and the state of one sweep (``2 w U B``), and for
       ``krylov`` the basis ``(restart + 1) w U B``, the residual and the correction
       (``2 w U B``), or for ``orders`` one order (``w U B``).
@@ -223,7 +228,9 @@ def transport_memory_bytes(cells: int, directions: int, bands: int, object_pairs
     side = cells ** (1.0 / 3.0)
     u = directions * (cells + 3.0 * side * side + object_pairs)
     k = directions / 8.0 + 2.0 if classes is None else classes
-    per_band = 2 * 8 * directions * cells + 4 * 3 * k * cells + 8 * 3 * cells
+    # a batch of one band sweeps its own first-collision source in place of a stacked copy
+    copies = 1 if bands == 1 else 2
+    per_band = copies * 8 * directions * cells + 4 * 3 * k * cells + 8 * 3 * cells
     per_band += 2 * 8 * u + 8 * directions * cells + 2 * w * u
     if method == "krylov":
         per_band += (restart + 3) * w * u
@@ -251,6 +258,18 @@ def batch_size(problem_shape, directions: int, bands: int, object_pairs: int, me
             return bands
     one = transport_memory_bytes(cells, directions, 1, object_pairs, method, precision)
     return int(max(1, min(bands, SIMD_BANDS, BASIS_MEMORY_SHARE * available // one)))
+
+
+def restart_that_fits(cells: int, directions: int, bands: int, object_pairs: int,
+                      precision: str, budget: float, classes: int | None = None) -> int:
+    """The largest GMRES basis, from :data:`MAX_RESTART` down to :data:`MIN_RESTART`, whose
+    batch (:func:`transport_memory_bytes`) fits in ``budget`` [bytes]; :data:`MIN_RESTART`
+    when none does (the estimate then exceeds the limit and the scene is refused)."""
+    for restart in range(MAX_RESTART, MIN_RESTART, -1):
+        if transport_memory_bytes(cells, directions, bands, object_pairs, "krylov", precision,
+                                  restart, classes) <= budget:
+            return restart
+    return MIN_RESTART
 
 
 def _accelerate(op: TransportOperator, dsa: DiffusionPreconditioner,
@@ -380,7 +399,7 @@ def solve_bands(problems: list, *, method: str, tolerance: float, max_iterations
                 scheme: str = "exponential", precision: str = "single",
                 guess: np.ndarray | None = None, preconditioners=None,
                 acceleration: str = "none", progress=None,
-                workspace: Workspace | None = None) -> list:
+                workspace: Workspace | None = None, restart: int | None = None) -> list:
     """Solve a batch of bands for their collided radiance.
 
     Parameters
@@ -414,6 +433,10 @@ def solve_bands(problems: list, *, method: str, tolerance: float, max_iterations
         Large arrays shared with the batches before and after this one; the solutions live in
         it and stay valid until the next batch is solved with it (default: a workspace of
         their own).
+    restart : int, optional
+        Krylov only: GMRES basis size (the solve passes the one its memory estimate was
+        checked with, :attr:`solver.memory.MemoryEstimate.restart`; default: as many as fit
+        in the free memory, :func:`krylov_restart`).
 
     Returns
     -------
@@ -432,7 +455,8 @@ def solve_bands(problems: list, *, method: str, tolerance: float, max_iterations
     used = np.ones(nb, dtype=np.int64)
     history: list = [[] for _ in range(nb)]
     order_power: list = [[] for _ in range(nb)]
-    f = op.apply(None, external=True, out=op.empty("f"))
+    # f lives in the buffer of the sweeps: it is read once, before the first sweep of an iterate
+    f = op.apply(None, external=True, out=op.empty("swept"))
     f_norm = norms(f)
     if not np.any(f_norm):
         x, final = f, f
@@ -443,8 +467,8 @@ def solve_bands(problems: list, *, method: str, tolerance: float, max_iterations
                         progress=progress)
             final = None
         else:
-            wbytes = np.dtype(work).itemsize
-            restart = krylov_restart(op.unknowns * nb, wbytes)
+            if restart is None:
+                restart = krylov_restart(op.unknowns * nb, np.dtype(work).itemsize)
             if acceleration == "dsa":
                 dsa = diffusion_preconditioners(op, problems)
                 given = [None] * nb if preconditioners is None else preconditioners

@@ -220,7 +220,11 @@ class TransportOperator:
         self.face_rho = np.array([[q.faces[f][1] for q in problems] for f in range(6)])
         self.object_reflectance = ws.stack("object_reflectance",
                                            [q.object_reflectance for q in problems])
-        self.first_source = ws.stack("first_source", [q.first_source for q in problems])
+        if nb == 1 and p.first_source.flags.c_contiguous:
+            # one band: its own source, seen with a band axis (no copy of N x voxels reals)
+            self.first_source = p.first_source[..., None]
+        else:
+            self.first_source = ws.stack("first_source", [q.first_source for q in problems])
         self.face_emission = [None if p.face_emission[f] is None
                               else ws.stack(f"face_emission{f}",
                                             [q.face_emission[f] for q in problems])

@@ -25,7 +25,8 @@ MAX_STEPS = 1_000_000
 
 @numba.njit(cache=True)
 def _trace_one(origin, direction, cell, p, spacing, sigma_t, material, periodic, deposit, track,
-               moment, face_x, face_y, face_z, object_hit, steps, t_next, t_delta):
+               moment, face_x, face_y, face_z, object_slot, object_hit, steps, t_next,
+               t_delta):
     """Follow one ray of power ``p`` (bands,) [W] from ``origin`` in voxel ``cell`` (modified in
     place, as are ``p`` and the walk buffers ``steps``, ``t_next``, ``t_delta``)."""
     nb = sigma_t.shape[0]
@@ -88,7 +89,7 @@ def _trace_one(origin, direction, cell, p, spacing, sigma_t, material, periodic,
             # the ray meets the object voxel's face that looks back along the ray
             f = 2 * a + (0 if steps[a] > 0 else 1)
             for b in range(nb):
-                object_hit[f, b, cell[0], cell[1], cell[2]] += p[b]
+                object_hit[f, b, object_slot[cell[0], cell[1], cell[2]]] += p[b]
                 p[b] = 0.0
             return p
     for b in range(nb):
@@ -99,7 +100,8 @@ def _trace_one(origin, direction, cell, p, spacing, sigma_t, material, periodic,
 
 @numba.njit(cache=True, nogil=True)
 def trace_rays(origins, dirs, cells, ray_power, band_power, spacing, sigma_t, material, periodic,
-               entry_face, deposit, track, moment, face_x, face_y, face_z, object_hit):
+               entry_face, deposit, track, moment, face_x, face_y, face_z, object_slot,
+               object_hit):
     """Trace a bundle of rays, accumulating into one set of tally arrays.
 
     The kernel releases the GIL: :mod:`solver.transport.uncollided` traces contiguous chunks of
@@ -135,8 +137,12 @@ def trace_rays(origins, dirs, cells, ray_power, band_power, spacing, sigma_t, ma
         (3, nx, ny, nz) output: band-summed track integral times direction, [W m].
     face_x, face_y, face_z : numpy.ndarray
         (2, bands, n1, n2) outputs: power arriving at each domain face pixel from inside, [W].
+    object_slot : numpy.ndarray
+        (nx, ny, nz) int64: the index of each object voxel in ``object_hit`` (-1 in the
+        medium).
     object_hit : numpy.ndarray
-        (6, bands, nx, ny, nz) output: power arriving on each face of each object voxel, [W].
+        (6, bands, object voxels) output: power arriving on each face of each object voxel,
+        [W].
     """
     nb = band_power.shape[0]
     p = np.empty(nb)
@@ -151,9 +157,10 @@ def trace_rays(origins, dirs, cells, ray_power, band_power, spacing, sigma_t, ma
         if material[i, j, k] != 0:
             # a beam ray born where an object touches its entry face lands on that face
             for b in range(nb):
-                object_hit[entry_face, b, i, j, k] += p[b]
+                object_hit[entry_face, b, object_slot[i, j, k]] += p[b]
             continue
         cell[0], cell[1], cell[2] = i, j, k
         _trace_one(origins[r], dirs[r], cell, p, spacing, sigma_t, material, periodic,
-                   deposit, track, moment, face_x, face_y, face_z, object_hit, steps, t_next,
+                   deposit, track, moment, face_x, face_y, face_z, object_slot, object_hit,
+                   steps, t_next,
                    t_delta)

@@ -59,11 +59,15 @@ class Uncollided:
         Per domain face (``FACES`` order), power arriving from inside per pixel, (bands, n1, n2),
         in [W].
     object_hit : numpy.ndarray
-        (6, bands, nx, ny, nz) power arriving on each face of each object voxel, in [W].
+        (6, bands, object voxels) power arriving on each face of each object voxel, in [W]
+        (object voxels in the order of ``object_slot``; :meth:`object_hit_map` gives a face
+        and band on the grid).
     emitted : numpy.ndarray
         (bands,) power emitted by all sources in [W].
     rays : int
         Rays cast in total.
+    object_slot : numpy.ndarray
+        (nx, ny, nz) int64 index of each object voxel in ``object_hit``, -1 in the medium.
     """
 
     sources: list
@@ -73,6 +77,25 @@ class Uncollided:
     object_hit: np.ndarray
     emitted: np.ndarray
     rays: int
+    object_slot: np.ndarray
+
+    def object_hit_map(self, face: int, band: int) -> np.ndarray:
+        """(nx, ny, nz) power [W] arriving on face ``face`` of each object voxel in band
+        ``band`` (zero in the medium)."""
+        out = np.zeros(self.object_slot.shape)
+        inside = self.object_slot >= 0
+        out[inside] = self.object_hit[face, band][self.object_slot[inside]]
+        return out
+
+
+def object_slots(material: np.ndarray) -> np.ndarray:
+    """(nx, ny, nz) int64: 0, 1, ... over the object voxels (C order), -1 in the medium: the
+    compact index of the object tallies, which cost 6 x bands reals per object voxel instead of
+    per voxel."""
+    slot = np.full(material.shape, -1, dtype=np.int64)
+    inside = material != 0
+    slot[inside] = np.arange(int(np.count_nonzero(inside)))
+    return slot
 
 
 def _rectangle_solid_angle(u0, u1, v0, v1, d):
@@ -149,6 +172,7 @@ def point_source_subdivision(geometry: Geometry, position: np.ndarray, rays: int
 class _Tallies:
     def __init__(self, geometry: Geometry, nb: int, threads: int = 1):
         nx, ny, nz = geometry.shape
+        objects = int(np.count_nonzero(geometry.material))
         t = (threads,) if threads > 1 else ()
         self.deposit = np.zeros((*t, nb, nx, ny, nz))
         self.track = np.zeros((*t, nb, nx, ny, nz))
@@ -156,7 +180,7 @@ class _Tallies:
         self.face_x = np.zeros((*t, 2, nb, ny, nz))
         self.face_y = np.zeros((*t, 2, nb, nx, nz))
         self.face_z = np.zeros((*t, 2, nb, nx, ny))
-        self.object_hit = np.zeros((*t, 6, nb, nx, ny, nz))
+        self.object_hit = np.zeros((*t, 6, nb, objects))
 
     NAMES = ("deposit", "track", "moment", "face_x", "face_y", "face_z", "object_hit")
 
@@ -165,8 +189,8 @@ class _Tallies:
                 self.face_z[0], self.face_z[1]]
 
 
-def _cast(geometry, sigma_t, periodic, tallies, origins, dirs, cells, ray_power, band_power,
-          entry_face):
+def _cast(geometry, sigma_t, periodic, slot, tallies, origins, dirs, cells, ray_power,
+          band_power, entry_face):
     """Trace a bundle: each batch of rays is split into one contiguous chunk per thread, chunk
     ``t`` adding into slot ``t`` of private tallies that are summed at the end (the same sums
     on any machine with the same thread count)."""
@@ -177,7 +201,8 @@ def _cast(geometry, sigma_t, periodic, tallies, origins, dirs, cells, ray_power,
     def trace(chunk: slice, t: int) -> None:
         trace_rays(origins[chunk], dirs[chunk], cells[chunk], ray_power[chunk], band_power,
                    geometry.spacing, sigma_t, geometry.material, periodic, entry_face,
-                   *(getattr(local, name)[t] for name in _Tallies.NAMES))
+                   *(getattr(local, name)[t] for name in _Tallies.NAMES[:-1]), slot,
+                   local.object_hit[t])
 
     with ThreadPoolExecutor(max_workers=threads) as pool:
         for s in range(0, len(dirs), BATCH):
@@ -241,6 +266,7 @@ def cast_uncollided(geometry: Geometry, sources, sigma_t: np.ndarray, periodic: 
         Sub-sampling of each beam entry pixel along each axis.
     """
     nb = sigma_t.shape[0]
+    slot = object_slots(geometry.material)
     total = _Tallies(geometry, nb)
     tallies_per_source = []
     emitted = np.zeros(nb)
@@ -252,7 +278,7 @@ def cast_uncollided(geometry: Geometry, sources, sigma_t: np.ndarray, periodic: 
             bundle = _point_rays(geometry, src, sub)
         else:
             bundle = _beam_rays(geometry, src, beam_rays_per_pixel)
-        _cast(geometry, sigma_t, periodic, tally, *bundle)
+        _cast(geometry, sigma_t, periodic, slot, tally, *bundle)
         n_cast += len(bundle[1])
         emitted += bundle[4]
         moment = tally.moment
@@ -265,4 +291,4 @@ def cast_uncollided(geometry: Geometry, sources, sigma_t: np.ndarray, periodic: 
         for name in ("deposit", "track", "face_x", "face_y", "face_z", "object_hit"):
             getattr(total, name)[...] += getattr(tally, name)
     return Uncollided(tallies_per_source, total.deposit, total.track, total.faces(),
-                      total.object_hit, emitted, n_cast)
+                      total.object_hit, emitted, n_cast, slot)

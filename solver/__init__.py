@@ -10,7 +10,7 @@ True
 """
 
 from solver._data import data_path
-from solver.march import solve
+from solver.march import SnapWarning, solve
 from solver.optics.medium import build_optics
 from solver.problem import Problem
 from solver.result import Result, load
@@ -81,6 +81,7 @@ __all__ = [
     "Result",
     "Scene",
     "SceneError",
+    "SnapWarning",
     "build_optics",
     "data_path",
     "load",

@@ -38,6 +38,12 @@ class Geometry:
     object_slices: tuple
     object_names: tuple
 
+    def object_bounds(self, k: int) -> tuple[np.ndarray, np.ndarray]:
+        """The corners (min, max) in [m] of object ``k`` (0-based) as voxelised: the faces of
+        the voxels it holds."""
+        sl = np.asarray(self.object_slices[k])
+        return sl[0::2] * self.spacing, (sl[1::2] + 1) * self.spacing
+
     @property
     def cell_volume(self) -> float:
         """Voxel volume in [m^3]."""
@@ -75,6 +81,39 @@ class Geometry:
                 origin = origin.astype(float)
                 origin[axis] = (hi[axis] + 1 if side else lo[axis]) * self.spacing[axis]
                 yield f"{name}_{FACES[f]}", k + 1, f, (a0, a1), origin
+
+
+#: Relative size of a voxel below which a box face counts as lying on a voxel face.
+SNAP_TOLERANCE = 1e-6
+
+
+def snapped_objects(scene: Scene, geometry: Geometry) -> list[str]:
+    """One message per box whose faces do not all lie on voxel faces: the voxelised box (the
+    voxels whose centres it holds) differs from the box the scene gives.
+
+    The message names the object, the box given, the box solved, the voxel size and the
+    change of volume, so that a user can move the box or refine ``grid.shape``.
+    """
+    out = []
+    for k, obj in enumerate(scene.objects):
+        lo, hi = geometry.object_bounds(k)
+        given_lo, given_hi = np.asarray(obj.min, float), np.asarray(obj.max, float)
+        off = np.maximum(np.abs(lo - given_lo), np.abs(hi - given_hi)) / geometry.spacing
+        if np.all(off <= SNAP_TOLERANCE):
+            continue
+        volume = float(np.prod(given_hi - given_lo))
+        solved = float(np.prod(hi - lo))
+        out.append(
+            f"object[{k}] ({geometry.object_names[k]}): the box min {_point(given_lo)}, max "
+            f"{_point(given_hi)} m is not on voxel faces (voxel size {_point(geometry.spacing)}"
+            f" m); it is solved as min {_point(lo)}, max {_point(hi)} m, volume "
+            f"{100.0 * (solved / volume - 1.0):+.1f} %: move its faces onto multiples of the "
+            "voxel size or refine grid.shape")
+    return out
+
+
+def _point(v) -> str:
+    return "(" + ", ".join(f"{float(x):.6g}" for x in v) + ")"
 
 
 def build_geometry(scene: Scene) -> Geometry:

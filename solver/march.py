@@ -10,12 +10,14 @@ emission handed down by all shorter bands.  The band-independent set-up is a
 from __future__ import annotations
 
 import time
+import warnings
 from contextlib import contextmanager
 from dataclasses import dataclass
 
 import numpy as np
 from threadpoolctl import threadpool_limits
 
+from solver.grid import snapped_objects
 from solver.memory import check_memory, memory_limit
 from solver.problem import Problem
 from solver.result import Result
@@ -35,6 +37,12 @@ from solver.transport.iterate import (
     solve_bands,
 )
 from solver.transport.uncollided import Uncollided, cast_uncollided
+
+
+class SnapWarning(UserWarning):
+    """A box object of the scene is not on voxel faces and is solved as the voxels it holds
+    (the message names the object, both boxes and the voxel size; ``run.json`` keeps it under
+    ``info["warnings"]``)."""
 
 
 def solve(scene: Scene, *, radiance: bool = False, progress=None) -> Result:
@@ -185,6 +193,9 @@ def _march(scene: Scene, *, radiance: bool, progress) -> Result:
     limit = memory_limit()
     memory = check_memory(scene, radiance=radiance, limit=limit)
     problem = Problem.from_scene(scene)
+    notes = snapped_objects(scene, problem.geometry)
+    for note in notes:
+        warnings.warn(note, SnapWarning, stacklevel=3)
     nb = problem.nbands
     opts = scene.solver
     timings["setup_s"] = time.perf_counter() - t_start
@@ -246,6 +257,7 @@ def _march(scene: Scene, *, radiance: bool, progress) -> Result:
                       for name, d in inelastic.info.items()},
         "timings": timings,
         "memory": memory.as_info(),
+        "warnings": notes,
     }
     return _result(problem, tallies, info)
 

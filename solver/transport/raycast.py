@@ -24,12 +24,89 @@ MAX_STEPS = 1_000_000
 
 
 @numba.njit(cache=True)
+def _box_weights(centre, extent, size, n, weights):
+    """Overlap of the interval ``centre +- extent / 2`` [m] with each pixel of size ``size``
+    (pixel ``i`` spans ``[i size, (i + 1) size]``; pixels below 0 and from ``n`` on lie beyond
+    the face), as fractions of the extent in ``weights``; returns the first and last pixel.
+    The interval is clipped to ``[-n size, 2 n size]``; a zero extent is a point."""
+    lo = max(centre - 0.5 * extent, -n * size)
+    hi = min(centre + 0.5 * extent, 2 * n * size)
+    if extent <= 0.0 or hi <= lo:
+        i = min(max(int(np.floor(centre / size)), 0), n - 1)
+        weights[0] = 1.0
+        return i, i
+    i0 = int(np.floor(lo / size))
+    i1 = max(i0, int(np.ceil(hi / size)) - 1)
+    for i in range(i0, i1 + 1):
+        weights[i - i0] = max(min(hi, (i + 1) * size) - max(lo, i * size), 0.0) / (hi - lo)
+    return i0, i1
+
+
+@numba.njit(cache=True)
+def _add_face(face_x, face_y, face_z, axis, side, cell, p, weight):
+    """Add ``p * weight`` (bands,) [W] to the pixel of box face (``axis``, ``side``) under
+    voxel index ``cell`` (3,) (its ``axis`` entry ignored)."""
+    for b in range(p.shape[0]):
+        if axis == 0:
+            face_x[side, b, cell[1], cell[2]] += p[b] * weight
+        elif axis == 1:
+            face_y[side, b, cell[0], cell[2]] += p[b] * weight
+        else:
+            face_z[side, b, cell[0], cell[1]] += p[b] * weight
+
+
+@numba.njit(cache=True)
+def _splat(face_x, face_y, face_z, a, side, p, centre, extent, shape, spacing, periodic, w1,
+           w2, pixel):
+    """Spread the powers ``p`` (bands,) [W] of a ray tube leaving the box through face
+    (``a``, ``side``) over the pixels its footprint covers, by area.
+
+    ``centre`` (3,) [m] is where the ray's axis meets the face and ``extent`` (3,) [m] the
+    footprint's widths along the two face axes.  The part of the footprint beyond an edge of
+    the face is light of the tube that leaves through the neighbouring face: it lands on that
+    face's row of pixels along the edge (or wraps, along a periodic axis), so the split of a
+    beam between two faces is that of its tubes, not of their axes."""
+    u = 1 if a == 0 else 0
+    w = 1 if a == 2 else 2
+    i0, i1 = _box_weights(centre[u], extent[u], spacing[u], shape[u], w1)
+    k0, k1 = _box_weights(centre[w], extent[w], spacing[w], shape[w], w2)
+    edge = shape[a] - 1 if side else 0
+    for i in range(i0, i1 + 1):
+        for k in range(k0, k1 + 1):
+            weight = w1[i - i0] * w2[k - k0]
+            if weight == 0.0:
+                continue
+            pixel[a] = edge
+            pixel[u] = i
+            pixel[w] = k
+            axis, face_side = a, side
+            for c in (u, w):
+                n_c = shape[c]
+                if 0 <= pixel[c] < n_c:
+                    continue
+                if periodic[c]:
+                    pixel[c] = pixel[c] % n_c
+                elif axis == a:
+                    # beyond this edge: the neighbouring face, at its pixel along the edge
+                    axis, face_side = c, (1 if pixel[c] >= n_c else 0)
+                    pixel[c] = 0 if face_side == 0 else n_c - 1
+                else:
+                    pixel[c] = min(max(pixel[c], 0), n_c - 1)
+            _add_face(face_x, face_y, face_z, axis, face_side, pixel, p, weight)
+
+
+@numba.njit(cache=True)
 def _trace_one(origin, direction, cell, p, spacing, sigma_t, material, periodic, deposit, track,
                moment, face_x, face_y, face_z, object_slot, object_hit, steps, t_next,
-               t_delta):
+               t_delta, tube, shift, w1, w2, centre, extent, pixel):
     """Follow one ray of power ``p`` (bands,) [W] from ``origin`` in voxel ``cell`` (modified in
-    place, as are ``p`` and the walk buffers ``steps``, ``t_next``, ``t_delta``)."""
+    place, as are ``p``, the walk buffers ``steps``, ``t_next``, ``t_delta``, the periodic
+    offset ``shift`` and the splat buffers ``w1``, ``w2``, ``centre``, ``extent``,
+    ``pixel``).  ``tube`` (3,) [m] is the width of
+    the ray's tube along each axis where it starts (zero: a ray without a tube)."""
     nb = sigma_t.shape[0]
+    for a in range(3):
+        shift[a] = 0.0
     start(origin, direction, cell, spacing, steps, t_next, t_delta)
     for a in range(3):
         # a ray born on a voxel face must not step back over it
@@ -74,15 +151,17 @@ def _trace_one(origin, direction, cell, p, spacing, sigma_t, material, periodic,
         if nxt < 0 or nxt >= n_a:
             if periodic[a]:
                 cell[a] = nxt % n_a
+                shift[a] += (n_a if nxt >= n_a else -n_a) * spacing[a]
             else:
                 side = 1 if steps[a] > 0 else 0
+                # the tube's footprint on the face: each of its widths carried along the ray
+                # onto the face plane, ext_u = sum_q tube_q |[q = u] - [q = a] Omega_u / Omega_a|
+                for c in range(3):
+                    centre[c] = origin[c] + t * direction[c] - shift[c]
+                    extent[c] = tube[c] + tube[a] * abs(direction[c] / direction[a])
+                _splat(face_x, face_y, face_z, a, side, p, centre, extent, material.shape,
+                       spacing, periodic, w1, w2, pixel)
                 for b in range(nb):
-                    if a == 0:
-                        face_x[side, b, cj, ck] += p[b]
-                    elif a == 1:
-                        face_y[side, b, ci, ck] += p[b]
-                    else:
-                        face_z[side, b, ci, cj] += p[b]
                     p[b] = 0.0
                 return p
         if material[cell[0], cell[1], cell[2]] != 0:
@@ -101,7 +180,7 @@ def _trace_one(origin, direction, cell, p, spacing, sigma_t, material, periodic,
 @numba.njit(cache=True, nogil=True)
 def trace_rays(origins, dirs, cells, ray_power, band_power, spacing, sigma_t, material, periodic,
                entry_face, deposit, track, moment, face_x, face_y, face_z, object_slot,
-               object_hit):
+               object_hit, tube):
     """Trace a bundle of rays, accumulating into one set of tally arrays.
 
     The kernel releases the GIL: :mod:`solver.transport.uncollided` traces contiguous chunks of
@@ -143,6 +222,12 @@ def trace_rays(origins, dirs, cells, ray_power, band_power, spacing, sigma_t, ma
     object_hit : numpy.ndarray
         (6, bands, object voxels) output: power arriving on each face of each object voxel,
         [W].
+    tube : numpy.ndarray
+        (3,) [m] width along each axis of the tube of light each ray stands for where it
+        starts (a beam's sub-pixel; zero along the entry axis), or zeros.  A ray that leaves
+        the box spreads its power over the face pixels its tube's footprint covers, by area:
+        the footprint of the oblique tubes of a regular grid of beam rays tiles the face, so
+        face maps are free of the stripes that counting ray hits per pixel gives.
     """
     nb = band_power.shape[0]
     p = np.empty(nb)
@@ -150,6 +235,14 @@ def trace_rays(origins, dirs, cells, ray_power, band_power, spacing, sigma_t, ma
     steps = np.empty(3, dtype=np.int64)
     t_next = np.empty(3)
     t_delta = np.empty(3)
+    shift = np.empty(3)
+    # a footprint, clipped to three face widths, covers at most 3 n + 2 pixels along an axis
+    span = 3 * max(material.shape[0], material.shape[1], material.shape[2]) + 3
+    w1 = np.empty(span)
+    w2 = np.empty(span)
+    centre = np.empty(3)
+    extent = np.empty(3)
+    pixel = np.empty(3, dtype=np.int64)
     for r in range(origins.shape[0]):
         for b in range(nb):
             p[b] = ray_power[r] * band_power[b]
@@ -162,5 +255,4 @@ def trace_rays(origins, dirs, cells, ray_power, band_power, spacing, sigma_t, ma
         cell[0], cell[1], cell[2] = i, j, k
         _trace_one(origins[r], dirs[r], cell, p, spacing, sigma_t, material, periodic,
                    deposit, track, moment, face_x, face_y, face_z, object_slot, object_hit,
-                   steps, t_next,
-                   t_delta)
+                   steps, t_next, t_delta, tube, shift, w1, w2, centre, extent, pixel)

@@ -190,7 +190,7 @@ class _Tallies:
 
 
 def _cast(geometry, sigma_t, periodic, slot, tallies, origins, dirs, cells, ray_power,
-          band_power, entry_face):
+          band_power, entry_face, tube):
     """Trace a bundle: each batch of rays is split into one contiguous chunk per thread, chunk
     ``t`` adding into slot ``t`` of private tallies that are summed at the end (the same sums
     on any machine with the same thread count)."""
@@ -202,7 +202,7 @@ def _cast(geometry, sigma_t, periodic, slot, tallies, origins, dirs, cells, ray_
         trace_rays(origins[chunk], dirs[chunk], cells[chunk], ray_power[chunk], band_power,
                    geometry.spacing, sigma_t, geometry.material, periodic, entry_face,
                    *(getattr(local, name)[t] for name in _Tallies.NAMES[:-1]), slot,
-                   local.object_hit[t])
+                   local.object_hit[t], tube)
 
     with ThreadPoolExecutor(max_workers=threads) as pool:
         for s in range(0, len(dirs), BATCH):
@@ -220,7 +220,8 @@ def _point_rays(geometry, src: PointSource, sub: int):
     cell = np.minimum((src.position / geometry.spacing).astype(np.int64),
                       np.asarray(geometry.shape) - 1)
     cells = np.broadcast_to(cell, dirs.shape).copy()
-    return origins, dirs, cells, fractions, src.power, -1
+    # aimed at face sub-pixels, each ray already lands on its own: no tube to spread
+    return origins, dirs, cells, fractions, src.power, -1, np.zeros(3)
 
 
 def _beam_rays(geometry, src: BeamSource, n_sub: int):
@@ -244,7 +245,10 @@ def _beam_rays(geometry, src: BeamSource, n_sub: int):
     dirs = np.broadcast_to(src.direction, (count, 3)).copy()
     area = n1 * d1 * n2 * d2
     power = src.irradiance * area * abs(src.direction[axis])
-    return origins, dirs, cells, np.full(count, 1.0 / count), power, f
+    # each ray stands for the light through its sub-pixel of the entry face
+    tube = np.zeros(3)
+    tube[others[0]], tube[others[1]] = d1 / n_sub, d2 / n_sub
+    return origins, dirs, cells, np.full(count, 1.0 / count), power, f, tube
 
 
 def cast_uncollided(geometry: Geometry, sources, sigma_t: np.ndarray, periodic: np.ndarray, *,

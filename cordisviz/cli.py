@@ -135,9 +135,22 @@ def _add_run(verbs) -> None:
 def _run(args: argparse.Namespace) -> int:
     scene = solver.Scene.from_toml(args.scene)
     output = args.output or Path("out") / args.scene.stem
-    solve_and_save(scene, output, radiance=args.save_radiance, label=f"solving {args.scene.name}",
-                   quiet=args.quiet, report=True)
+    with _warnings_as_notes():
+        solve_and_save(scene, output, radiance=args.save_radiance,
+                       label=f"solving {args.scene.name}", quiet=args.quiet, report=True)
     return 0
+
+
+@contextmanager
+def _warnings_as_notes():
+    """Print each warning of the solver as it comes, as ``cordis: warning: ...`` on stderr."""
+    def show(message, category, filename, lineno, file=None, line=None):
+        print(f"cordis: warning: {message}", file=sys.stderr, flush=True)
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("always", solver.SnapWarning)
+        warnings.showwarning = show
+        yield
 
 
 # -- cordis plot ----------------------------------------------------------------------------

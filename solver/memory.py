@@ -197,7 +197,7 @@ def check_memory(scene: Scene, *, radiance: bool = False,
                f"{sizes.bands} bands "
                f"needs {estimate.describe()}, {_gib(limit.bytes)} are available "
                f"({limit.source})")
-    changes = _changes_that_fit(sizes, scene.quadrature.type, limit.bytes)
+    changes = _changes_that_fit(sizes, scene.solve_quadrature().type, limit.bytes)
     if changes:
         message += ": use " + " or ".join(changes)
     raise SceneError(message)
@@ -317,7 +317,7 @@ def _proc_field(path: str | Path, name: str) -> int | None:
 
 
 def _sizes(scene: Scene, radiance: bool, available: int) -> _Sizes:
-    q, opts = scene.quadrature, scene.solver
+    q, opts = scene.solve_quadrature(), scene.solver
     dirset = make_directions(q.type, q.directions)
     model = scene.medium.model
     geometry = build_geometry(scene)

@@ -77,7 +77,7 @@ class PeakTreatment:
             The elastic phase components of the medium.
         dirset : DirectionSet
         """
-        q = scene.quadrature
+        q = scene.solve_quadrature()
         cone = np.radians(q.cone) if q.cone is not None else CONE_FACTOR * dirset.cell_half_angle
         return cls(q.peak, phases, dirset.truncation_order, cone)
 

@@ -194,7 +194,7 @@ class Problem:
         beams through vacuum faces, fluorophores the medium absorbs with).
         """
         geometry = build_geometry(scene)
-        q = scene.quadrature
+        q = scene.solve_quadrature()
         dirset = make_directions(q.type, q.directions)
         directions, weights = dirset.directions, dirset.weights
         optics = build_optics(scene)

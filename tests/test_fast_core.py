@@ -80,9 +80,14 @@ def test_single_precision_gives_the_double_answer_on_a_small_seed_scene():
 @pytest.mark.slow
 def test_single_precision_gives_the_double_answer_on_the_seed_scene():
     """datasets/scenes/turbid_cube.toml (25^3, 74 directions, 16 bands): absorbed per voxel
-    1e-5 relative, face totals 1e-6."""
-    voxels, faces = _compare_precisions(solve(_seed(precision="single")),
-                                        solve(_seed(precision="double")))
+    1e-5 relative, face totals 1e-6.
+
+    Both paths are solved to 1e-9: at the scene's own 1e-8 the two iterations stop at
+    slightly different iterates, and the faintest total (a box face with 3e-4 of its band's
+    largest) differs by 1.4e-6 in either precision's favour; at 1e-9 by 3.4e-7."""
+    tight = {"solver.tolerance": 1e-9}
+    voxels, faces = _compare_precisions(solve(_seed(precision="single").with_values(tight)),
+                                        solve(_seed(precision="double").with_values(tight)))
     assert voxels <= 1e-5
     assert faces <= 1e-6
 

@@ -141,22 +141,19 @@ def test_discrete_kernel_conserves_energy(n, spec):
     assert np.all(kernel[~pos] == 0.0)
 
 
-# Tolerances on the discrete mean cosine, from the cell model's resolution: the forward peak
-# goes to the incident direction, the rest to cells of angular radius r ~ (4 / N)^{1/2}
-# (0.115 rad for N = 302), so errors of order g (1 - cos r) / 4 ~ 2e-3 are expected. The 74-point
-# rule, whose eight negative-weight directions get no cell, leaves large cells beside them;
-# measured worst cases are 4.5e-2 (HG) and 2.5e-2 (Petzold) there, 2.3e-3 and 1.2e-3 for 302.
-G_TOL = {74: 0.05, 302: 3e-3}
-
-
-@pytest.mark.parametrize("n", [74, 302])
+# The cell means alone miss the mean cosine by up to ~g (1 - cos r) / 4 (r ~ (4 / N)^{1/2} the
+# angular radius of a cell; measured 4.5e-2 for HG 0.9 on 74 directions, 2.3e-3 on 302); the
+# kernel is then corrected to hold the asymmetry factor exactly (Hunter & Guo 2012), which is
+# what the diffusive light follows: the reference is the phase function's own g, from its
+# moments, to round-off.
+@pytest.mark.parametrize("n", [26, 74, 110, 302])
 @pytest.mark.parametrize("spec", ["hg_0.9", "petzold"])
 def test_discrete_kernel_mean_cosine(n, spec):
     dirs, w = _lebedev(n)
     phase = make_phase(SPECS[spec])
     kernel = discretize(phase, dirs, w)
     g_disc = (w[:, None] * kernel * (dirs @ dirs.T)).sum(axis=0)[w > 0]
-    assert np.max(np.abs(g_disc - phase.g)) < G_TOL[n]
+    assert np.max(np.abs(g_disc - phase.g)) < 1e-12
 
 
 def test_cell_integration_beats_point_sampling():
@@ -189,12 +186,13 @@ def test_first_collision_rows_conserve_and_point_forward():
     assert np.max(np.abs(rows @ w - 1.0)) < 1e-12
     assert rows.min() >= 0.0
     g_disc = (rows * w * (omega0 @ dirs.T)).sum(axis=1)
-    assert abs(np.mean(g_disc) - phase.g) < 0.02
+    assert np.max(np.abs(g_disc - phase.g)) < 1e-12
     # For an incident direction in the set, the row matches that column of the kernel up to the
-    # reciprocity balancing: energy distributions within 0.05 in L1 (measured 0.032).
+    # reciprocity balancing and the asymmetry corrections (the kernel's symmetric, the row's by
+    # the share of its own direction): energy distributions within 0.06 in L1 (measured 0.053).
     same = discretize_from(phase, dirs, w, dirs[:5])
     kernel = discretize(phase, dirs, w)
-    assert np.max(np.abs((same - kernel[:, :5].T) * w).sum(axis=1)) < 0.05
+    assert np.max(np.abs((same - kernel[:, :5].T) * w).sum(axis=1)) < 0.06
 
 
 def test_delta_m_truncation_of_henyey_greenstein():

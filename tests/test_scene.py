@@ -157,8 +157,12 @@ def test_to_toml_reparses_to_the_same_scene(tmp_path):
 def test_defaults_fill_a_minimal_scene():
     scene = Scene.from_dict(MINIMAL)
     assert all(scene.boundary[f].type == "vacuum" for f in FACES)
-    assert (scene.quadrature.type, scene.quadrature.directions, scene.quadrature.peak) == (
-        "lebedev", 74, "characteristic")
+    assert (scene.quadrature.type, scene.quadrature.directions, scene.quadrature.peak,
+            scene.quadrature.accuracy) == ("lebedev", "auto", "auto", "standard")
+    # a non-scattering medium lit by a point source: the fewest directions of the standard
+    # table and the characteristic treatment
+    solved = scene.solve_quadrature()
+    assert (solved.directions, solved.peak) == (74, "characteristic")
     assert scene.solver == SolverOptions()
     assert scene.fluorescence.processes == () and scene.camera is None and scene.objects == ()
     assert scene.medium.model == "custom" and scene.medium.phase == Isotropic()
@@ -299,7 +303,8 @@ BAD_SCENES = {
         _set("quadrature", "directions", 75), "quadrature.directions: lebedev offers"),
     "peak name": (
         _set("quadrature", "peak", "delta"),
-        'quadrature.peak: must be one of "none", "delta_m", "characteristic", got "delta"'),
+        'quadrature.peak: must be one of "none", "delta_m", "characteristic", "auto", got '
+        '"delta"'),
     "object outside": (
         _set_item("object", 0, "max", [0.6, 1.5, 0.2]),
         "object[0].max: (0.6, 1.5, 0.2) lies outside the box"),

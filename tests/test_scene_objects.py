@@ -66,7 +66,7 @@ def _by_hand(name):
             medium=CustomMedium(absorption=0.5, scattering=2.0, phase=HenyeyGreenstein(0.5)),
             sources=[Beam(face="z+", direction=(0.0, 0.0, -1.0), irradiance=1.0)],
             boundary={"x-": Periodic(), "x+": Periodic(), "y-": Periodic(), "y+": Periodic()},
-            quadrature=Quadrature(peak="none"),
+            quadrature=Quadrature(directions=74, peak="none"),
         )
     seed = {
         "seed_chlorophyll_elastic.toml": ("seed chlorophyll experiment, elastic", Fluorescence()),
@@ -81,6 +81,7 @@ def _by_hand(name):
             title=title,
             medium=Case1Water(chlorophyll=10.0, particle_phase=Petzold()),
             fluorescence=fluorescence,
+            quadrature=Quadrature(directions=74, peak="characteristic"),
             **FIGURE5_COMMON,
         )
     raise KeyError(name)

@@ -3,7 +3,9 @@
 Examples
 --------
 >>> Quadrature(directions=302).to_table()
-{'type': 'lebedev', 'directions': 302, 'peak': 'characteristic'}
+{'type': 'lebedev', 'directions': 302, 'peak': 'auto', 'accuracy': 'standard'}
+>>> Quadrature().resolve(asymmetry=0.924, point_sources_only=False)
+Quadrature(type='lebedev', directions=146, peak='delta_m', cone=None, accuracy='standard')
 >>> Fluorescence(chlorophyll=0.1, raman=True).processes
 ('chlorophyll', 'raman')
 >>> SolverOptions(method="jacobi")
@@ -20,8 +22,29 @@ from typing import Any
 from solver.quadrature import DIRECTION_SIZES
 from solver.scene.keys import SceneError, Section, Table, choice, flag, integer, number
 
-#: Forward-peak treatments (``quadrature.peak``).
+#: Forward-peak treatments (``quadrature.peak``; ``"auto"`` picks one per scene).
 PEAKS = ("none", "delta_m", "characteristic")
+#: ``quadrature.accuracy``: how ``directions = "auto"`` is chosen.
+ACCURACIES = ("draft", "standard", "high")
+#: Lebedev direction counts ``directions = "auto"`` picks, per accuracy and forward-peak
+#: treatment: ``(g, N)`` pairs, the first whose ``g`` is at least the asymmetry factor of the
+#: scene's sharpest phase function.  ``standard`` is the smallest set measured to meet the
+#: references (see the README): with ``delta_m`` (and ``none``), slab reflectance and
+#: transmittance within 2 % (or 0.002) of DISORT for Henyey-Greenstein slabs
+#: (``tests/benchmarks/default_accuracy.py``: tau 1-16, omega 0.9-0.99, mu0 1 and 0.5, black
+#: and Lambertian floors), 74 directions up to g = 0.3, 146 up to 0.93 (Petzold's 0.92
+#: included), 590 beyond (HG 0.95: one case of 24 3.7 % off at 146, all within 2 % at 590);
+#: with ``characteristic`` (point sources), face totals within 1 % of the Monte Carlo for the
+#: Petzold cube at 146.  ``draft`` is about half the directions (a few percent), ``high``
+#: about twice.
+AUTO_DIRECTIONS = {
+    ("draft", "delta_m"): ((0.3, 26), (0.93, 74), (1.0, 146)),
+    ("standard", "delta_m"): ((0.3, 74), (0.93, 146), (1.0, 590)),
+    ("high", "delta_m"): ((0.3, 146), (0.93, 302), (1.0, 1202)),
+    ("draft", "characteristic"): ((0.3, 26), (1.0, 74)),
+    ("standard", "characteristic"): ((0.3, 74), (1.0, 146)),
+    ("high", "characteristic"): ((0.3, 146), (1.0, 302)),
+}
 
 
 @dataclass(frozen=True, eq=False)
@@ -32,47 +55,82 @@ class Quadrature(Section):
     ----------
     type : str
         ``"lebedev"`` or ``"level_symmetric"``.
-    directions : int
-        Number of directions (a size the type offers).
+    directions : int or str
+        Number of directions (a size the type offers), or ``"auto"`` (default): chosen from
+        the asymmetry factor of the scene's sharpest phase function and ``accuracy``
+        (:data:`AUTO_DIRECTIONS`, per peak treatment).
     peak : str
-        Forward-peak treatment: ``"none"``, ``"delta_m"`` or ``"characteristic"`` (default: the
-        most accurate against the Monte Carlo and DISORT references, see the README).
+        Forward-peak treatment: ``"none"``, ``"delta_m"``, ``"characteristic"`` or ``"auto"``
+        (default): ``characteristic`` for scenes lit by point sources only, ``delta_m``
+        otherwise, the more accurate of the two for each against the Monte Carlo and DISORT
+        references (see the README).
     cone : float or None
         ``characteristic`` only: half-angle in [degrees] of the forward cone whose scattering
         keeps travelling along the source direction; None chooses three times the half-angle of
         a direction's mean solid angle (20 degrees for 302 directions).
+    accuracy : str
+        ``"draft"``, ``"standard"`` (default) or ``"high"``: how many directions ``"auto"``
+        chooses.
     """
 
     type: str = "lebedev"
-    directions: int = 74
-    peak: str = "characteristic"
+    directions: int | str = "auto"
+    peak: str = "auto"
     cone: float | None = None
+    accuracy: str = "standard"
     key: str = field(default="quadrature", repr=False, kw_only=True)
 
     def __post_init__(self) -> None:
         key = self.key
         kind = choice(self.type, f"{key}.type", tuple(DIRECTION_SIZES))
-        directions = integer(self.directions, f"{key}.directions", minimum=1)
-        if directions not in DIRECTION_SIZES[kind]:
-            raise SceneError(
-                f"{key}.directions: {kind} offers {sorted(DIRECTION_SIZES[kind])}, got {directions}"
-            )
-        choice(self.peak, f"{key}.peak", PEAKS)
+        if self.directions != "auto":
+            directions = integer(self.directions, f"{key}.directions", minimum=1)
+            if directions not in DIRECTION_SIZES[kind]:
+                raise SceneError(
+                    f"{key}.directions: {kind} offers {sorted(DIRECTION_SIZES[kind])} or "
+                    f"\"auto\", got {directions}")
+            object.__setattr__(self, "directions", directions)
+        choice(self.peak, f"{key}.peak", (*PEAKS, "auto"))
+        choice(self.accuracy, f"{key}.accuracy", ACCURACIES)
         if self.cone is not None:
             object.__setattr__(self, "cone", number(self.cone, f"{key}.cone", above=0.0,
                                                     below=90.0))
-        object.__setattr__(self, "directions", directions)
 
     @classmethod
     def from_table(cls, table: Any, *, key: str = "quadrature") -> Quadrature:
         """Read ``[quadrature]``."""
-        return cls(**Table(table, key, ("type", "directions", "peak", "cone")).data, key=key)
+        return cls(**Table(table, key, ("type", "directions", "peak", "cone", "accuracy")).data,
+                   key=key)
 
     def to_table(self) -> dict:
-        table = {"type": self.type, "directions": self.directions, "peak": self.peak}
+        table = {"type": self.type, "directions": self.directions, "peak": self.peak,
+                 "accuracy": self.accuracy}
         if self.cone is not None:
             table["cone"] = self.cone
         return table
+
+    def resolve(self, *, asymmetry: float, point_sources_only: bool) -> Quadrature:
+        """This quadrature with ``"auto"`` values chosen.
+
+        Parameters
+        ----------
+        asymmetry : float
+            Largest asymmetry factor g of the scene's elastic phase functions.
+        point_sources_only : bool
+            Whether every source of the scene is a point source.
+        """
+        peak = self.peak
+        if peak == "auto":
+            peak = "characteristic" if point_sources_only else "delta_m"
+        directions = self.directions
+        if directions == "auto":
+            table = AUTO_DIRECTIONS[self.accuracy,
+                                    "characteristic" if peak == "characteristic" else "delta_m"]
+            wanted = next(n for g, n in table if asymmetry <= g)
+            sizes = sorted(DIRECTION_SIZES[self.type])
+            directions = next((n for n in sizes if n >= wanted), sizes[-1])
+        return Quadrature(type=self.type, directions=directions, peak=peak, cone=self.cone,
+                          accuracy=self.accuracy, key=self.key)
 
 
 @dataclass(frozen=True, eq=False)

@@ -27,6 +27,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from solver.faces import FACES
 from solver.scene.bands import Bands
 from solver.scene.boundaries import Boundary, Vacuum, boundary_from_table
@@ -36,7 +38,7 @@ from solver.scene.keys import SceneError, Table, did_you_mean, plain, set_path
 from solver.scene.medium import Medium, medium_from_table
 from solver.scene.objects import Box
 from solver.scene.options import Fluorescence, Quadrature, SolverOptions
-from solver.scene.sources import Source, source_from_table
+from solver.scene.sources import PointSource, Source, source_from_table
 
 #: Top-level keys of a scene, in the order :meth:`Scene.to_dict` writes them.
 SECTIONS = (
@@ -121,6 +123,19 @@ class Scene:
             ("camera", camera),
         ):
             object.__setattr__(self, name, value)
+
+    def solve_quadrature(self) -> Quadrature:
+        """The quadrature the solve uses: :attr:`quadrature` with its ``"auto"`` values chosen
+        for this scene (:meth:`Quadrature.resolve`): the direction count from the asymmetry
+        factor of the sharpest elastic phase function of the medium, the peak treatment from
+        the kinds of sources."""
+        cached = self.__dict__.get("_solve_quadrature")
+        if cached is None:
+            cached = self.quadrature.resolve(
+                asymmetry=sharpest_asymmetry(self.medium),
+                point_sources_only=all(isinstance(s, PointSource) for s in self.sources))
+            self.__dict__["_solve_quadrature"] = cached
+        return cached
 
     @classmethod
     def from_toml(cls, path: str | Path) -> Scene:
@@ -337,3 +352,13 @@ def _check_fluorophores(fluorescence: Fluorescence, medium: Medium) -> None:
                 f"fluorescence.{name}: needs a medium with {absorber} absorption "
                 f"(model = \"case1\"), got model {medium.model!r}"
             )
+
+
+def sharpest_asymmetry(medium: Medium) -> float:
+    """Largest asymmetry factor g of the elastic phase functions a medium scatters with (0 for
+    pure water, whose phase function is symmetric, and for a medium that does not scatter)."""
+    specs = [getattr(medium, name) for name in ("phase", "particle_phase")
+             if getattr(medium, name, None) is not None]
+    if hasattr(medium, "scattering") and not np.any(np.asarray(medium.scattering) > 0):
+        return 0.0
+    return max([0.0, *(float(spec.build().g) for spec in specs)])

@@ -56,43 +56,71 @@ def _add_face(face_x, face_y, face_z, axis, side, cell, p, weight):
 
 
 @numba.njit(cache=True)
-def _splat(face_x, face_y, face_z, a, side, p, centre, extent, shape, spacing, periodic, w1,
-           w2, pixel):
+def _target(a, side, i, k, shape, periodic, pixel):
+    """The face pixel that footprint pixel (``i``, ``k``) of face (``a``, ``side``) lands on:
+    ``pixel`` (3,) is set to the voxel under it; returns that face's axis and side.  Beyond an
+    edge of the face the light leaves through the neighbouring face, on its row of pixels
+    along the edge (or wraps, along a periodic axis)."""
+    u = 1 if a == 0 else 0
+    w = 1 if a == 2 else 2
+    pixel[a] = shape[a] - 1 if side else 0
+    pixel[u] = i
+    pixel[w] = k
+    axis, face_side = a, side
+    for c in (u, w):
+        n_c = shape[c]
+        if 0 <= pixel[c] < n_c:
+            continue
+        if periodic[c]:
+            pixel[c] = pixel[c] % n_c
+        elif axis == a:
+            axis, face_side = c, (1 if pixel[c] >= n_c else 0)
+            pixel[c] = 0 if face_side == 0 else n_c - 1
+        else:
+            pixel[c] = min(max(pixel[c], 0), n_c - 1)
+    return axis, face_side
+
+
+@numba.njit(cache=True)
+def _splat(face_x, face_y, face_z, a, side, p, centre, extent, shape, spacing, periodic,
+           material, w1, w2, pixel):
     """Spread the powers ``p`` (bands,) [W] of a ray tube leaving the box through face
     (``a``, ``side``) over the pixels its footprint covers, by area.
 
     ``centre`` (3,) [m] is where the ray's axis meets the face and ``extent`` (3,) [m] the
     footprint's widths along the two face axes.  The part of the footprint beyond an edge of
-    the face is light of the tube that leaves through the neighbouring face: it lands on that
-    face's row of pixels along the edge (or wraps, along a periodic axis), so the split of a
-    beam between two faces is that of its tubes, not of their axes."""
+    the face is light of the tube that leaves through the neighbouring face (:func:`_target`),
+    so the split of a beam between two faces is that of its tubes, not of their axes.  Pixels
+    in front of an object voxel get nothing (the object stands in the way): the others share
+    the tube's power in proportion, and the pixel of the ray's axis takes it all when no other
+    is lit."""
     u = 1 if a == 0 else 0
     w = 1 if a == 2 else 2
     i0, i1 = _box_weights(centre[u], extent[u], spacing[u], shape[u], w1)
     k0, k1 = _box_weights(centre[w], extent[w], spacing[w], shape[w], w2)
-    edge = shape[a] - 1 if side else 0
+    total = 0.0
     for i in range(i0, i1 + 1):
         for k in range(k0, k1 + 1):
             weight = w1[i - i0] * w2[k - k0]
-            if weight == 0.0:
-                continue
-            pixel[a] = edge
-            pixel[u] = i
-            pixel[w] = k
-            axis, face_side = a, side
-            for c in (u, w):
-                n_c = shape[c]
-                if 0 <= pixel[c] < n_c:
-                    continue
-                if periodic[c]:
-                    pixel[c] = pixel[c] % n_c
-                elif axis == a:
-                    # beyond this edge: the neighbouring face, at its pixel along the edge
-                    axis, face_side = c, (1 if pixel[c] >= n_c else 0)
-                    pixel[c] = 0 if face_side == 0 else n_c - 1
-                else:
-                    pixel[c] = min(max(pixel[c], 0), n_c - 1)
-            _add_face(face_x, face_y, face_z, axis, face_side, pixel, p, weight)
+            if weight > 0.0:
+                _target(a, side, i, k, shape, periodic, pixel)
+                if material[pixel[0], pixel[1], pixel[2]] == 0:
+                    total += weight
+    if total <= 0.0:
+        # only the ray's own pixel: its voxel is the one the ray leaves from
+        i = min(max(int(np.floor(centre[u] / spacing[u])), 0), shape[u] - 1)
+        k = min(max(int(np.floor(centre[w] / spacing[w])), 0), shape[w] - 1)
+        axis, face_side = _target(a, side, i, k, shape, periodic, pixel)
+        _add_face(face_x, face_y, face_z, axis, face_side, pixel, p, 1.0)
+        return
+    for i in range(i0, i1 + 1):
+        for k in range(k0, k1 + 1):
+            weight = w1[i - i0] * w2[k - k0]
+            if weight > 0.0:
+                axis, face_side = _target(a, side, i, k, shape, periodic, pixel)
+                if material[pixel[0], pixel[1], pixel[2]] == 0:
+                    _add_face(face_x, face_y, face_z, axis, face_side, pixel, p,
+                              weight / total)
 
 
 @numba.njit(cache=True)
@@ -160,7 +188,7 @@ def _trace_one(origin, direction, cell, p, spacing, sigma_t, material, periodic,
                     centre[c] = origin[c] + t * direction[c] - shift[c]
                     extent[c] = tube[c] + tube[a] * abs(direction[c] / direction[a])
                 _splat(face_x, face_y, face_z, a, side, p, centre, extent, material.shape,
-                       spacing, periodic, w1, w2, pixel)
+                       spacing, periodic, material, w1, w2, pixel)
                 for b in range(nb):
                     p[b] = 0.0
                 return p

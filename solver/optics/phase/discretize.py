@@ -31,6 +31,18 @@ from solver.optics.phase.functions import PhaseFunction
 # what the solver puts in them directly); the positive-weight directions share the whole sphere.
 # Zero-weight directions (characteristic directions) do not change any integral; their rows hold
 # the cell mean of the positive-weight direction nearest to them.
+#
+# Cell means conserve energy but not the mean cosine: for peaked functions on coarse sets the
+# discrete asymmetry comes out low (delta-M HG 0.95 on 302 directions: g' = 0.907, cells 0.897,
+# 1 - g 10 % too large), and in diffusive media the flux follows the transport coefficient
+# (1 - g) b, so slab reflectances were 10 % off. As in phase-function normalisation for the
+# discrete ordinates and finite-volume methods (Hunter & Guo 2012, Int. J. Heat Mass Transfer
+# 55, 1544), each kernel is then corrected to conserve both energy and the asymmetry factor:
+# the off-diagonal part (the light that changes direction) is scaled symmetrically as D K D so
+# that sum_m w_m K[m, m'] (1 - Omega_m . Omega_m') = 1 - g for every m', and the diagonal (the
+# light that keeps its direction) takes up the rest of each column's energy. The first-collision
+# rows, whose incident direction is not in the set, scale their other directions and set the
+# share of the nearest direction by the same two conditions.
 
 _T_NODES = 128
 _T = np.pi * (np.arange(_T_NODES) + 0.5) / _T_NODES
@@ -110,9 +122,9 @@ def _cell_energies(
     return energy / energy.sum(axis=0)
 
 
-def _balance_symmetric(kernel: np.ndarray, weights: np.ndarray) -> np.ndarray | None:
-    """Scale a symmetric non-negative kernel as D K D so that sum_m w_m P[m, m'] = 1 (Sinkhorn-
-    type balancing, u * (K u) = w with d = u / w); None if it does not converge."""
+def _symmetric_scaling(kernel: np.ndarray, weights: np.ndarray) -> np.ndarray | None:
+    """The d of D K D with sum_m w_m d_m K[m, m'] d_m' = 1 for a symmetric non-negative kernel
+    (Sinkhorn-type balancing, u * (K u) = w with d = u / w); None if it does not converge."""
     u = weights.copy()
     for _ in range(2000):
         ku = kernel @ u
@@ -125,8 +137,64 @@ def _balance_symmetric(kernel: np.ndarray, weights: np.ndarray) -> np.ndarray | 
         u = u_new
     else:
         return None
-    d = u / weights
-    return d[:, None] * kernel * d[None, :]
+    return u / weights
+
+
+def _balance_symmetric(kernel: np.ndarray, weights: np.ndarray) -> np.ndarray | None:
+    """Scale a symmetric non-negative kernel as D K D so that sum_m w_m P[m, m'] = 1; None if
+    the balancing does not converge."""
+    d = _symmetric_scaling(kernel, weights)
+    return None if d is None else d[:, None] * kernel * d[None, :]
+
+
+def _keep_asymmetry(block: np.ndarray, weights: np.ndarray, cosines: np.ndarray,
+                    g: float) -> np.ndarray:
+    """A symmetric, energy-conserving kernel among positive-weight directions corrected so that
+    every column's mean cosine is ``g``: off-diagonal scaled as D K D, diagonal from the energy
+    (see the module comments); the kernel unchanged where that is not possible (a negative
+    diagonal, or a balancing that does not converge)."""
+    if not (-1.0 < g < 1.0) or block.shape[0] < 2:
+        return block
+    loss = 1.0 - cosines
+    np.fill_diagonal(loss, 0.0)
+    d = _symmetric_scaling(block * loss / (1.0 - g), weights)
+    if d is None:
+        return block
+    out = d[:, None] * block * d[None, :]
+    np.fill_diagonal(out, 0.0)
+    diagonal = (1.0 - weights @ out) / weights
+    if np.any(diagonal < 0.0):
+        return block
+    out[np.diag_indices_from(out)] = diagonal
+    return out
+
+
+def _keep_row_asymmetry(rows: np.ndarray, weights: np.ndarray, cosines: np.ndarray,
+                        g: float) -> np.ndarray:
+    """First-collision rows (K, M) (incident directions outside the set) corrected so that
+    each row's mean cosine is ``g``: the directions other than the nearest scaled by s, the
+    nearest ones' share set, by energy and asymmetry (a row is left as it is where s or that
+    share would be negative).  Directions equally near (to 1e-12 in cosine) share the nearest
+    part in proportion to their weights, so a row keeps the symmetry of the set."""
+    if not (-1.0 < g < 1.0):
+        return rows
+    top = cosines.max(axis=1, keepdims=True)
+    nearest = cosines >= top - 1e-12
+    energy = rows * weights[None, :]
+    c = 1.0 - top[:, 0]
+    rest = np.where(nearest, 0.0, energy).sum(axis=1)
+    rest_loss = np.where(nearest, 0.0, energy * (1.0 - cosines)).sum(axis=1)
+    denominator = rest_loss - rest * c
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s = (1.0 - g - c) / denominator
+    share = 1.0 - s * rest
+    ok = np.isfinite(s) & (s >= 0.0) & (share >= 0.0) & (np.abs(denominator) > 1e-300)
+    near_weight = np.where(nearest, weights[None, :], 0.0)
+    out = rows.copy()
+    out[ok] *= s[ok, None]
+    fill = (share[:, None] / near_weight.sum(axis=1, keepdims=True)) * nearest
+    out[ok] = np.where(nearest[ok], fill[ok], out[ok])
+    return out
 
 
 def _check_set(directions: np.ndarray, weights: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -143,7 +211,8 @@ def discretize(phase: PhaseFunction, directions: np.ndarray, weights: np.ndarray
     P[m, m'] is the probability density per unit solid angle [sr^-1] of scattering from Omega_m'
     into the cell of Omega_m: the mean of p over that cell (see the comments above this function
     for the cell model). Energy is conserved exactly, sum_m w_m P[m, m'] = 1 for every m', to
-    machine precision. Among the positive-weight directions the kernel is symmetric
+    machine precision, and so is the asymmetry factor, sum_m w_m P[m, m'] Omega_m . Omega_m' =
+    g, where the set can hold it. Among the positive-weight directions the kernel is symmetric
     (reciprocity): the cell means are symmetrised and balanced as D P D before a last exact
     column scaling, which leaves an asymmetry at round-off level. Negative cell means of a
     truncated series are clipped to zero first.
@@ -170,7 +239,8 @@ def discretize(phase: PhaseFunction, directions: np.ndarray, weights: np.ndarray
     block = kernel[np.ix_(pos, pos)]
     balanced = _balance_symmetric(0.5 * (block + block.T), w[pos])
     if balanced is not None:
-        kernel[np.ix_(pos, pos)] = balanced
+        kernel[np.ix_(pos, pos)] = _keep_asymmetry(
+            balanced, w[pos], np.clip(dirs[pos] @ dirs[pos].T, -1.0, 1.0), phase.g)
     kernel /= w[pos] @ kernel[pos]
     return _fill_zero_weight_rows(kernel, dirs, w)
 
@@ -207,7 +277,9 @@ def discretize_from(
     for start in range(0, axes.shape[0], 4096):
         chunk = slice(start, start + 4096)
         energy = _cell_energies(phase, dirs[pos], w[pos], axes[chunk])
-        rows[chunk, pos] = (energy / w[pos][:, None]).T
+        rows[chunk, pos] = _keep_row_asymmetry(
+            (energy / w[pos][:, None]).T, w[pos],
+            np.clip(axes[chunk] @ dirs[pos].T, -1.0, 1.0), phase.g)
     rows /= (rows[:, pos] @ w[pos])[:, None]
     return _fill_zero_weight_rows(rows.T, dirs, w).T
 

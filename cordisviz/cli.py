@@ -143,12 +143,12 @@ def _run(args: argparse.Namespace) -> int:
 
 @contextmanager
 def _warnings_as_notes():
-    """Print each warning of the solver as it comes, as ``cordis: warning: ...`` on stderr."""
+    """Print every warning as it comes, as ``cordis: warning: ...`` on stderr."""
     def show(message, category, filename, lineno, file=None, line=None):
         print(f"cordis: warning: {message}", file=sys.stderr, flush=True)
 
     with warnings.catch_warnings():
-        warnings.simplefilter("always", solver.SnapWarning)
+        warnings.simplefilter("always")
         warnings.showwarning = show
         yield
 
@@ -284,14 +284,11 @@ def _add_render(verbs) -> None:
 
 
 def _render(args: argparse.Namespace) -> int:
-    with _refused_values(), warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
+    with _refused_values(), _warnings_as_notes():
         render(args.outdir, args.output, position=args.camera_position, look_at=args.look_at,
                up=args.up, fov=args.fov, resolution=args.resolution, exposure=args.exposure,
                tone=args.tone, white_balance=not args.no_white_balance, terms=args.terms,
                spectral=args.spectral)
-    for warning in caught:
-        print(f"cordis: warning: {warning.message}", file=sys.stderr)
     print(f"wrote {args.output}")
     return 0
 

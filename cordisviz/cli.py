@@ -129,6 +129,11 @@ def _add_run(verbs) -> None:
         "--save-radiance", action="store_true", help="also save the angular radiance and source"
     )
     run.add_argument("-q", "--quiet", action="store_true", help="no progress bar or table")
+    run.add_argument(
+        "--error-estimate", action="store_true",
+        help="also solve with half the directions and half the voxels per axis and estimate "
+             "the discretisation error of the face totals and absorbed powers (balance.csv "
+             "error_* columns, run.json error_estimate)")
     run.set_defaults(handler=_run)
 
 
@@ -137,7 +142,8 @@ def _run(args: argparse.Namespace) -> int:
     output = args.output or Path("out") / args.scene.stem
     with _warnings_as_notes():
         solve_and_save(scene, output, radiance=args.save_radiance,
-                       label=f"solving {args.scene.name}", quiet=args.quiet, report=True)
+                       label=f"solving {args.scene.name}", quiet=args.quiet, report=True,
+                       error_estimate=args.error_estimate)
     return 0
 
 

@@ -23,6 +23,7 @@ def solve_and_save(
     quiet: bool = False,
     report: bool = False,
     stream: TextIO | None = None,
+    error_estimate: bool = False,
 ) -> solver.Result:
     """Solve a scene with a progress bar and save the result to a run folder at once.
 
@@ -43,6 +44,9 @@ def solve_and_save(
         Print the balance table (unless quiet) and the files written.
     stream : file, optional
         Where the report goes (default: standard output).
+    error_estimate : bool
+        Also estimate the discretisation errors (``solver.solve(..., error_estimate=True)``);
+        the balance table then shows them.
 
     Returns
     -------
@@ -60,7 +64,8 @@ def solve_and_save(
         print(f"{label}: memory {estimate.describe()} of {limit.bytes / 2**30:.1f} GiB "
               f"({limit.source})", file=sys.stderr)
     with ProgressBar(label, enabled=not quiet) as progress:
-        result = solver.solve(scene, radiance=radiance, progress=progress)
+        result = solver.solve(scene, radiance=radiance, progress=progress,
+                              error_estimate=error_estimate)
     result.info.update(info or {})
     result.save(output)
     if report:

@@ -53,7 +53,36 @@ def format_balance(result: Result) -> str:
     rows.append(total + [ratio(column["residual"].sum(), put_in.sum())])
     head, *lines = aligned([header, *rows])
     rule = "-" * len(head)
-    return "\n".join([head, rule, *lines[:-1], rule, lines[-1]])
+    table = "\n".join([head, rule, *lines[:-1], rule, lines[-1]])
+    errors = format_errors(result)
+    return table if errors is None else table + "\n\n" + errors
+
+
+def format_errors(result: Result) -> str | None:
+    """The estimated discretisation errors (``solve(..., error_estimate=True)``) per band and
+    quantity as a text table, relative to the power put in; None without an estimate."""
+    record = result.info.get("error_estimate")
+    if not record:
+        return None
+    names = [n for n in record["quantities"] if f"error_{n}" in result.balance]
+    put_in = (np.asarray(result.balance["emitted"], dtype=float)
+              + np.asarray(result.balance.get("inelastic_in", 0.0), dtype=float))
+    header = ["band [nm]"] + [f"±{n}" for n in names]
+    rows = []
+    for band, wavelength in enumerate(result.wavelengths):
+        rows.append([f"{wavelength:g}"] + [
+            ratio(float(result.balance[f"error_{n}"][band]), float(put_in[band]))
+            for n in names])
+    parts = []
+    for part in ("angular", "spatial"):
+        entry = record.get(part, {})
+        if "left_out" in entry:
+            parts.append(f"{part}: left out ({entry['left_out']})")
+        elif entry:
+            parts.append(f"{part}: {entry['directions']} directions, grid {entry['shape']}")
+    head, *lines = aligned([header, *rows])
+    title = "estimated discretisation error / power put in (" + "; ".join(parts) + ")"
+    return "\n".join([title, head, "-" * len(head), *lines])
 
 
 def format_comparison(title: str, wavelengths: np.ndarray, a: np.ndarray, b: np.ndarray) -> str:

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 from threadpoolctl import threadpool_limits
 
+from solver.error import estimate_errors
 from solver.grid import snapped_objects
 from solver.memory import check_memory, memory_limit
 from solver.problem import Problem
@@ -45,7 +46,8 @@ class SnapWarning(UserWarning):
     ``info["warnings"]``)."""
 
 
-def solve(scene: Scene, *, radiance: bool = False, progress=None) -> Result:
+def solve(scene: Scene, *, radiance: bool = False, progress=None,
+          error_estimate: bool = False) -> Result:
     """Solve a scene.
 
     Parameters
@@ -56,6 +58,11 @@ def solve(scene: Scene, *, radiance: bool = False, progress=None) -> Result:
         Keep the collided radiance and the source per direction (large: bands x N x voxels).
     progress : callable, optional
         Called as ``progress(done, total, text)`` as bands finish.
+    error_estimate : bool
+        Also solve with about half the directions and on a grid of half the voxels per axis,
+        and estimate the discretisation error of the face totals and absorbed powers from the
+        differences (:mod:`solver.error`): balance columns ``error_<quantity>`` [W] and
+        ``info["error_estimate"]``.
 
     Returns
     -------
@@ -64,7 +71,13 @@ def solve(scene: Scene, *, radiance: bool = False, progress=None) -> Result:
     # The sweeps run on numba's threads; BLAS threads on top of them only contend (the
     # scattering source asks for its own, between sweeps).
     with threadpool_limits(limits=1, user_api="blas"), _base_pages():
-        return _march(scene, radiance=radiance, progress=progress)
+        result = _march(scene, radiance=radiance, progress=progress)
+        if error_estimate:
+            if progress is not None:
+                progress(result.nbands, result.nbands, "error estimate: coarser solves")
+            estimate_errors(scene, result, lambda coarse: _march(coarse, radiance=False,
+                                                                 progress=None))
+        return result
 
 
 @contextmanager

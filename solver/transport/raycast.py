@@ -87,8 +87,9 @@ def _splat(face_x, face_y, face_z, a, side, p, centre, extent, shape, spacing, p
     """Spread the powers ``p`` (bands,) [W] of a ray tube leaving the box through face
     (``a``, ``side``) over the pixels its footprint covers, by area.
 
-    ``centre`` (3,) [m] is where the ray's axis meets the face and ``extent`` (3,) [m] the
-    footprint's widths along the two face axes.  The part of the footprint beyond an edge of
+    ``centre`` (3,) [m] is where the ray's axis meets the face, ``extent`` (3,) [m] the
+    footprint's widths along the two face axes and ``pixel`` (3,) holds, on entry, the voxel
+    the ray leaves (it is then used as a buffer).  The part of the footprint beyond an edge of
     the face is light of the tube that leaves through the neighbouring face (:func:`_target`),
     so the split of a beam between two faces is that of its tubes, not of their axes.  Pixels
     in front of an object voxel get nothing (the object stands in the way): the others share
@@ -96,6 +97,7 @@ def _splat(face_x, face_y, face_z, a, side, p, centre, extent, shape, spacing, p
     is lit."""
     u = 1 if a == 0 else 0
     w = 1 if a == 2 else 2
+    own_i, own_k = pixel[u], pixel[w]
     i0, i1 = _box_weights(centre[u], extent[u], spacing[u], shape[u], w1)
     k0, k1 = _box_weights(centre[w], extent[w], spacing[w], shape[w], w2)
     total = 0.0
@@ -107,10 +109,8 @@ def _splat(face_x, face_y, face_z, a, side, p, centre, extent, shape, spacing, p
                 if material[pixel[0], pixel[1], pixel[2]] == 0:
                     total += weight
     if total <= 0.0:
-        # only the ray's own pixel: its voxel is the one the ray leaves from
-        i = min(max(int(np.floor(centre[u] / spacing[u])), 0), shape[u] - 1)
-        k = min(max(int(np.floor(centre[w] / spacing[w])), 0), shape[w] - 1)
-        axis, face_side = _target(a, side, i, k, shape, periodic, pixel)
+        # only the pixel of the voxel the ray leaves
+        axis, face_side = _target(a, side, own_i, own_k, shape, periodic, pixel)
         _add_face(face_x, face_y, face_z, axis, face_side, pixel, p, 1.0)
         return
     for i in range(i0, i1 + 1):
@@ -184,11 +184,16 @@ def _trace_one(origin, direction, cell, p, spacing, sigma_t, material, periodic,
                 side = 1 if steps[a] > 0 else 0
                 # the tube's footprint on the face: each of its widths carried along the ray
                 # onto the face plane, ext_u = sum_q tube_q |[q = u] - [q = a] Omega_u / Omega_a|
-                for c in range(3):
-                    centre[c] = origin[c] + t * direction[c] - shift[c]
-                    extent[c] = tube[c] + tube[a] * abs(direction[c] / direction[a])
-                _splat(face_x, face_y, face_z, a, side, p, centre, extent, material.shape,
-                       spacing, periodic, material, w1, w2, pixel)
+                pixel[0], pixel[1], pixel[2] = ci, cj, ck
+                if tube[0] + tube[1] + tube[2] > 0.0:
+                    for c in range(3):
+                        centre[c] = origin[c] + t * direction[c] - shift[c]
+                        extent[c] = tube[c] + tube[a] * abs(direction[c] / direction[a])
+                    _splat(face_x, face_y, face_z, a, side, p, centre, extent, material.shape,
+                           spacing, periodic, material, w1, w2, pixel)
+                else:
+                    # a ray without a tube lands on the pixel of the voxel it leaves
+                    _add_face(face_x, face_y, face_z, a, side, pixel, p, 1.0)
                 for b in range(nb):
                     p[b] = 0.0
                 return p

@@ -35,8 +35,8 @@ ACCURACIES = ("draft", "standard", "high")
 #: and Lambertian floors), 74 directions up to g = 0.3, 146 up to 0.93 (Petzold's 0.92
 #: included), 590 beyond (HG 0.95: one case of 24 3.7 % off at 146, all within 2 % at 590);
 #: with ``characteristic`` (point sources), face totals within 1 % of the Monte Carlo for the
-#: Petzold cube at 146.  ``draft`` is about half the directions (a few percent), ``high``
-#: about twice.
+#: Petzold cube at 146.  ``draft`` is about half the directions (slabs within 7 %), ``high``
+#: about twice (the worst slab uses 31 % of its tolerance).
 AUTO_DIRECTIONS = {
     ("draft", "delta_m"): ((0.3, 26), (0.93, 74), (1.0, 146)),
     ("standard", "delta_m"): ((0.3, 74), (0.93, 146), (1.0, 590)),

@@ -1,0 +1,126 @@
+"""3D cases at the settings a user gets, against the Monte Carlo: face totals and absorbed power.
+
+Run from the repository root::
+
+    python -m tests.benchmarks.mc_cubes                  # all cases, 2e6 photons each
+    python -m tests.benchmarks.mc_cubes --photons 4000000 --case thick
+
+Cases (1 m cubes, 25^3 voxels, vacuum faces unless said, no ``[quadrature]`` keys):
+
+- ``petzold_beam``: a beam 30 degrees off the normal on z+ into Petzold water (tabulated phase
+  function), c = 3 m^-1, omega = 0.8;
+- ``hg_beam``: the same beam into HG 0.9 water;
+- ``thick``: an isotropic point source at the centre of an omega = 0.99, HG 0.5 cube with
+  c = 25 m^-1 (one optical depth per voxel): the thick, diffusive regime;
+- ``shadow``: a beam straight down onto a Lambertian (0.5) floor with a black box on it
+  (0.4-0.6 m across, 0.2 m high: one 0.2 m cell of the Monte Carlo's grid, made black by an
+  absorption of 1e4 m^-1), HG 0.9, c = 1 m^-1, omega = 0.9: the box's absorbed power is
+  compared with the solver's object faces, the rest of the medium with the medium.
+
+Printed per case: the signed error [%] of the power leaving each face and absorbed in the
+medium and on surfaces, the Monte Carlo's relative standard error, the directions and
+peak treatment the defaults chose, and the solve time.  The script prints figures; it never
+fails on accuracy.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+
+import numpy as np
+
+import solver
+from tests.benchmarks.harness import print_header
+from tests.reference.montecarlo import FACES, BeamSource, PointSource, run_monte_carlo
+from tests.reference.petzold_cases import petzold_table_path
+
+SHAPE = 25
+THETA = np.radians(30.0)
+OBLIQUE = (float(np.sin(THETA)), 0.0, float(-np.cos(THETA)))
+
+
+def _case(name: str):
+    """(scene dict, MC source, MC phase, a, b, MC boundary, MC box) of a case."""
+    petzold = {"type": "tabulated", "file": petzold_table_path()}
+    beam = {"type": "beam", "face": "z+", "irradiance": 1.0 / abs(OBLIQUE[2]),
+            "direction": list(OBLIQUE)}
+    if name in ("petzold_beam", "hg_beam"):
+        phase = petzold if name == "petzold_beam" else {"type": "henyey_greenstein", "g": 0.9}
+        return ({"medium": {"model": "custom", "absorption": 0.6, "scattering": 2.4,
+                            "phase": phase}, "source": [beam]},
+                BeamSource("z+", OBLIQUE, power=1.0), phase, 0.6, 2.4, None)
+    if name == "thick":
+        phase = {"type": "henyey_greenstein", "g": 0.5}
+        return ({"medium": {"model": "custom", "absorption": 0.25, "scattering": 24.75,
+                            "phase": phase},
+                 "source": [{"type": "point", "position": [0.5, 0.5, 0.5], "power": 1.0}]},
+                PointSource((0.5, 0.5, 0.5)), phase, 0.25, 24.75, None)
+    if name == "shadow":
+        phase = {"type": "henyey_greenstein", "g": 0.9}
+        return ({"medium": {"model": "custom", "absorption": 0.1, "scattering": 0.9,
+                            "phase": phase},
+                 "source": [{"type": "beam", "face": "z+", "irradiance": 1.0,
+                             "direction": [0.0, 0.0, -1.0]}],
+                 "boundary": {"z-": {"type": "lambertian", "reflectance": 0.5}},
+                 "object": [{"min": [0.4, 0.4, 0.0], "max": [0.6, 0.6, 0.2],
+                             "reflectance": 0.0, "name": "box"}]},
+                BeamSource("z+", (0.0, 0.0, -1.0), power=1.0), phase, 0.1, 0.9,
+                {"z-": 0.5})
+    raise KeyError(name)
+
+
+CASES = ("petzold_beam", "hg_beam", "thick", "shadow")
+
+
+def run(name: str, photons: int) -> None:
+    data, source, phase, a, b, boundary = _case(name)
+    scene = solver.Scene.from_dict({
+        "grid": {"size": [1.0, 1.0, 1.0], "shape": [SHAPE] * 3},
+        "spectrum": {"wavelengths": [550.0], "width": 10.0}, **data})
+    t0 = time.perf_counter()
+    result = solver.solve(scene)
+    seconds = time.perf_counter() - t0
+    absorption, scattering = np.full((5, 5, 5), a), np.full((5, 5, 5), b)
+    box = np.zeros((5, 5, 5), dtype=bool)
+    if name == "shadow":
+        box[2, 2, 0] = True
+        absorption[box], scattering[box] = 1e4, 0.0
+    mc_phase = ({"type": "tabulated", "file": phase["file"]} if phase["type"] == "tabulated"
+                else phase)
+    mc = run_monte_carlo((1, 1, 1), absorption, scattering, source, boundary=boundary,
+                         phase=mc_phase, n_photons=photons, seed=5)
+    emitted = result.balance["emitted"][0]
+    print(f"\n{name}: {result.info['directions']} directions, peak "
+          f"{result.info['peak']['mode']}, solve {seconds:.1f} s")
+    rows = [(f"escaped {f}", result.balance[f"escaped_{f}"][0] / emitted,
+             mc.escaped_total[f] / mc.emitted, mc.escaped_total_stderr[f] / mc.emitted)
+            for f in FACES]
+    rows.append(("absorbed medium", result.balance["absorbed_medium"][0] / emitted,
+                 mc.absorbed[~box].sum() / mc.emitted, None))
+    boxes = sum(v.sum() for k, v in result.surface_absorbed.items() if k != "z-")
+    floor = result.surface_absorbed["z-"].sum() if "z-" in result.surface_absorbed else 0.0
+    rows.append(("absorbed floor", floor / emitted,
+                 mc.surface_absorbed_total.get("z-", 0.0) / mc.emitted, None))
+    rows.append(("absorbed box", boxes / emitted, mc.absorbed[box].sum() / mc.emitted, None))
+    for label, ours, ref, err in rows:
+        if ref <= 0:
+            continue
+        se = "" if err is None else f"  (MC stderr {100 * err / ref:.2f} %)"
+        print(f"  {label:18s} {ours:10.5f} MC {ref:10.5f}  {100 * (ours / ref - 1):+7.2f} %{se}")
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--case", choices=CASES, nargs="+", default=list(CASES))
+    parser.add_argument("--photons", type=int, default=2_000_000)
+    args = parser.parse_args(argv)
+    print_header(photons=args.photons)
+    for name in args.case:
+        run(name, args.photons)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

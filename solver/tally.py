@@ -133,7 +133,7 @@ def surface_tally(problem: Problem, unc: Uncollided, sol: BandSolution, band: in
         for name, k, f, (a0, a1), _ in surfaces:
             area = g.face_pixel_area(f)
             sl = tuple(slice(int(a0[a]), int(a1[a]) + 1) for a in range(3))
-            e = e_obj[f][sl] + unc.object_hit_map(f, band)[sl] / area
+            e = e_obj[f][sl] + unc.object_hit_map(f, band, sl) / area
             e = np.where(g.material[sl] == k, e, 0.0)
             out.object_irradiance[name] = np.squeeze(e, axis=f // 2)
             out.absorbed[name] = np.squeeze(((1.0 - rho[sl]) * e * area), axis=f // 2)

@@ -79,12 +79,14 @@ class Uncollided:
     rays: int
     object_slot: np.ndarray
 
-    def object_hit_map(self, face: int, band: int) -> np.ndarray:
-        """(nx, ny, nz) power [W] arriving on face ``face`` of each object voxel in band
-        ``band`` (zero in the medium)."""
-        out = np.zeros(self.object_slot.shape)
-        inside = self.object_slot >= 0
-        out[inside] = self.object_hit[face, band][self.object_slot[inside]]
+    def object_hit_map(self, face: int, band: int, region: tuple = ()) -> np.ndarray:
+        """Power [W] arriving on face ``face`` of each object voxel in band ``band``, on the
+        grid (zero in the medium): (nx, ny, nz), or the part ``region`` (a tuple of slices)
+        of it, built over that part alone."""
+        slot = self.object_slot[region]
+        out = np.zeros(slot.shape)
+        inside = slot >= 0
+        out[inside] = self.object_hit[face, band][slot[inside]]
         return out
 
 

@@ -254,8 +254,9 @@ class SweepClock:
     Attributes
     ----------
     kernels : dict
-        Kernel name -> {"calls", "seconds" [s], "work" (voxel.direction.band units),
-        "callers" (set of calling module names)}.
+        Kernel name -> {"calls", "spans" (start and end [s] of each call; calls run side by
+        side on several threads count once: :meth:`figures` gives their "seconds"), "work"
+        (voxel.direction.band units), "callers" (set of calling module names)}.
     """
 
     def __init__(self, prefix: str = SWEEP_PREFIX) -> None:
@@ -269,7 +270,7 @@ class SweepClock:
 
     @property
     def seconds(self) -> float:
-        return sum(k["seconds"] for k in self.kernels.values())
+        return sum(_union_seconds(k["spans"]) for k in self.kernels.values())
 
     @property
     def work(self) -> int:
@@ -292,13 +293,12 @@ class SweepClock:
             t1 = time.perf_counter()
             with clock.lock:
                 record = clock.kernels.setdefault(
-                    name, {"calls": 0, "seconds": 0.0, "work": 0, "callers": set(), "spans": []})
+                    name, {"calls": 0, "work": 0, "callers": set(), "spans": []})
                 # a kernel run on several threads at once is one call, its time the union
                 bound = dict(zip(inspect.signature(dispatcher.py_func).parameters, args,
                                  strict=False))
                 record["calls"] += int(bound.get("first", 0) == 0)
                 record["spans"].append((t0, t1))
-                record["seconds"] = _union_seconds(record["spans"])
                 record["work"] += sweep_work(dispatcher.py_func, args, kwargs)
             record["callers"].add(sys._getframe(1).f_globals.get("__name__", "?"))
             return out
@@ -315,6 +315,7 @@ class SweepClock:
     def figures(self) -> dict:
         """Plain figures (picklable): per kernel and in total."""
         kernels = {name: {**{key: v for key, v in k.items() if key != "spans"},
+                          "seconds": _union_seconds(k["spans"]),
                           "callers": sorted(k["callers"])}
                    for name, k in self.kernels.items()}
         return {"kernels": kernels, "calls": self.calls, "seconds": self.seconds,

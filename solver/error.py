@@ -1,20 +1,27 @@
 """Discretisation error of a solve, estimated by solving again on coarser sets.
 
-``solve(scene, error_estimate=True)`` solves the scene twice more: once with about half the
-directions (the largest size of the direction set at most 0.55 of the one used with positive
-weights, same peak treatment) and once on a grid with half the voxels along each axis (same
-directions).  For a quantity Q of the fine solve and Q_c of a coarse one, the error of Q is
-estimated Richardson-style as
+``solve(scene, error_estimate=True)`` solves the scene twice more: once with the next smaller
+direction set (the next size down whose weights are all positive: 146 -> 110, 302 -> 194,
+590 -> 434; same peak treatment and the same delta-M truncation order, so that both solve the
+same truncated problem) and once on a grid with half the voxels along each axis (same
+directions).  For a quantity Q of the fine solve and Q_c of a coarse one, the error of Q
+(Q minus the exact value) is estimated Richardson-style as
 
-    e = (Q - Q_c) / (r^p - 1),
+    e = (Q_c - Q) / (r^p - 1),
 
-r the refinement ratio and p the order: directions r = N / N_c and p = 1.5 (measured: with the
-asymmetry-conserving kernels and delta-M the slab fluxes converge faster than 1 / N; p = 1
-overestimated the DISORT error by a median 2.4 times, p = 2 underestimated it by 1.6; see
-``tests/benchmarks/error_estimate.py``), voxels r = 2 and p = 1 (the exponential closure, which
-the default scheme keeps in thin voxels, is first order; in thick voxels diamond difference
-converged with order 1.6 on the thick cube of ``tests/benchmarks/thick_limit.py``, where p = 1
-makes the spatial part about twice too large).  The angular and spatial parts are kept
+r the refinement ratio and p the order: directions r = N / N_c and p = 2, voxels r = 2 and
+p from 1 to 1.6 in proportion to the share of the voxels that take diamond difference (the
+exponential closure, which the default scheme keeps in thin voxels, is first order; diamond
+difference converged with order 1.6 on the thick cube of ``tests/benchmarks/thick_limit.py``,
+where p = 1 made the spatial part about twice too large).  A coarse grid that would move a
+box off the voxel faces it lies on leaves the spatial part out (the difference would measure
+the box moving).  The angular order was measured on the Henyey-Greenstein slab suite against DISORT
+(``tests/benchmarks/error_estimate.py``): at a fixed truncation order the slab fluxes
+converge faster than 1 / N, and between neighbouring sets p = 1.5, 2 and 2.4 bracket the
+true error within a factor 3 for 74 %, 78 % and 76 % of the quantities.  The coarse set
+keeps the fine one's truncation order because the order of a Lebedev set's own truncation
+changes the delta-M problem itself: against a coarse set with its own (lower) order the
+difference mixed two problems and bracketed 65 %.  The angular and spatial parts are kept
 apart and added in magnitude for the total.  Quantities: per band, the power leaving through
 each box face, absorbed by the medium and absorbed by surfaces (the balance columns
 ``escaped_<face>``, ``absorbed_medium``, ``absorbed_surfaces``), in [W].
@@ -25,28 +32,29 @@ layer, a grid axis of one voxel is kept) leaves its part out, with the reason in
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 
 from solver.faces import FACES
+from solver.grid import SnapWarning, build_geometry, snapped_objects
 from solver.quadrature import DIRECTION_SIZES, make_directions
 from solver.scene import Scene, SceneError
 
 #: The balance columns whose errors are estimated.
 QUANTITIES = (*(f"escaped_{f}" for f in FACES), "absorbed_medium", "absorbed_surfaces")
-#: A coarse direction set has at most this share of the directions ("about half": 146 -> 50,
-#: 302 -> 146, 590 -> 302, 74 -> 38).
-HALF = 0.55
 #: Assumed orders of convergence (see the module docstring).
-ANGULAR_ORDER = 1.5
+ANGULAR_ORDER = 2.0
 SPATIAL_ORDER = 1.0
+DIAMOND_ORDER = 1.6
 
 
 def coarser_directions(kind: str, directions: int) -> int | None:
-    """The largest size of direction set ``kind`` at most :data:`HALF` of ``directions`` whose
-    weights are all positive (None when there is none).  The Lebedev sets of 74, 230 and 266
-    directions have negative weights and are markedly less accurate than their neighbours, so
-    a difference taken against one of them measures the set, not the resolution."""
-    smaller = [n for n in DIRECTION_SIZES[kind] if n <= HALF * directions
+    """The next smaller size of direction set ``kind`` whose weights are all positive (None
+    when there is none).  The Lebedev sets of 74, 230 and 266 directions have negative weights
+    and are markedly less accurate than their neighbours, so a difference taken against one of
+    them measures the set, not the resolution."""
+    smaller = [n for n in DIRECTION_SIZES[kind] if n < directions
                and make_directions(kind, n).weights.min() > 0]
     return max(smaller) if smaller else None
 
@@ -55,11 +63,15 @@ def coarse_scenes(scene: Scene) -> dict:
     """``{"angular": (scene, ratio) or reason, "spatial": (scene, ratio) or reason}``: the two
     coarse solves of an error estimate (``ratio`` the refinement ratio r)."""
     q = scene.solve_quadrature()
-    fixed = {"quadrature.directions": q.directions, "quadrature.peak": q.peak}
+    order = q.order if q.order is not None else make_directions(q.type,
+                                                                q.directions).truncation_order
+    fixed = {"quadrature.directions": q.directions, "quadrature.peak": q.peak,
+             "quadrature.order": order}
     out = {}
     coarse = coarser_directions(q.type, q.directions)
     if coarse is None:
-        out["angular"] = f"no {q.type} set has half of {q.directions} directions"
+        out["angular"] = (f"no {q.type} set with positive weights has fewer than "
+                          f"{q.directions} directions")
     else:
         out["angular"] = (scene.with_values({**fixed, "quadrature.directions": coarse}),
                           q.directions / coarse)
@@ -67,12 +79,34 @@ def coarse_scenes(scene: Scene) -> dict:
     half = [max(1, n // 2) for n in shape]
     if half == shape:
         out["spatial"] = "the grid has one voxel along every axis"
+        return out
+    try:
+        coarse_grid = scene.with_values({**fixed, "grid.shape": half})
+    except SceneError as err:
+        out["spatial"] = f"grid.shape {half} is not a valid grid for this scene: {err}"
+        return out
+    moved = _moved_objects(scene, coarse_grid)
+    if moved:
+        # the difference would measure the box moving, not the resolution
+        out["spatial"] = (f"grid.shape {half} would move the faces of {', '.join(moved)} off "
+                          "its voxel faces")
     else:
-        try:
-            out["spatial"] = (scene.with_values({**fixed, "grid.shape": half}), 2.0)
-        except SceneError as err:
-            out["spatial"] = f"grid.shape {half} is not a valid grid for this scene: {err}"
+        out["spatial"] = (coarse_grid, 2.0)
     return out
+
+
+def _moved_objects(scene: Scene, coarse: Scene) -> list[str]:
+    """The objects on voxel faces of ``scene``'s grid but not of ``coarse``'s."""
+    def snapped(s: Scene) -> set[str]:
+        return {note.split(":")[0] for note in snapped_objects(s, build_geometry(s))}
+    return sorted(snapped(coarse) - snapped(scene))
+
+
+def spatial_order(diamond: float) -> float:
+    """Assumed spatial order of convergence of a band whose share ``diamond`` of the voxels
+    takes diamond difference: 1 for the exponential closure (first order), the order
+    :data:`DIAMOND_ORDER` measured for diamond difference, and in between in proportion."""
+    return SPATIAL_ORDER + (DIAMOND_ORDER - SPATIAL_ORDER) * float(diamond)
 
 
 def estimate_errors(scene: Scene, result, solve) -> dict:
@@ -96,23 +130,29 @@ def estimate_errors(scene: Scene, result, solve) -> dict:
     """
     record: dict = {"quantities": list(QUANTITIES)}
     total = {name: np.zeros(result.nbands) for name in QUANTITIES}
-    orders = {"angular": ANGULAR_ORDER, "spatial": SPATIAL_ORDER}
+    diamond = np.array([band.get("diamond", 0.0) for band in result.info["bands"]])
+    orders = {"angular": np.full(result.nbands, ANGULAR_ORDER),
+              "spatial": np.array([spatial_order(d) for d in diamond])}
     for part, coarse in coarse_scenes(scene).items():
         if isinstance(coarse, str):
             record[part] = {"left_out": coarse}
             continue
         coarse_scene, ratio = coarse
-        other = solve(coarse_scene)
+        with warnings.catch_warnings():
+            # a box the fine grid snaps is snapped alike on the coarse one: warned once
+            warnings.simplefilter("ignore", SnapWarning)
+            other = solve(coarse_scene)
         scale = 1.0 / (ratio ** orders[part] - 1.0)
-        errors = {name: scale * (np.asarray(result.balance[name], float)
-                                 - np.asarray(other.balance[name], float))
+        errors = {name: scale * (np.asarray(other.balance[name], float)
+                                 - np.asarray(result.balance[name], float))
                   for name in QUANTITIES}
         for name in QUANTITIES:
             total[name] += np.abs(errors[name])
         record[part] = {
             "directions": int(other.info["directions"]),
+            "truncation_order": int(other.info["peak"]["order"]),
             "shape": [int(n) for n in coarse_scene.grid.shape],
-            "ratio": float(ratio), "order": orders[part],
+            "ratio": float(ratio), "order": orders[part].tolist(),
             "errors_W": {name: errors[name].tolist() for name in QUANTITIES},
         }
     record["total_W"] = {name: total[name].tolist() for name in QUANTITIES}

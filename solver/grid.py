@@ -87,6 +87,12 @@ class Geometry:
 SNAP_TOLERANCE = 1e-6
 
 
+class SnapWarning(UserWarning):
+    """A box object of the scene is not on voxel faces and is solved as the voxels it holds
+    (the message names the object, both boxes and the voxel size; ``run.json`` keeps it under
+    ``info["warnings"]``)."""
+
+
 def snapped_objects(scene: Scene, geometry: Geometry) -> list[str]:
     """One message per box whose faces do not all lie on voxel faces: the voxelised box (the
     voxels whose centres it holds) differs from the box the scene gives.

@@ -18,7 +18,7 @@ import numpy as np
 from threadpoolctl import threadpool_limits
 
 from solver.error import estimate_errors
-from solver.grid import snapped_objects
+from solver.grid import SnapWarning, snapped_objects
 from solver.memory import check_memory, memory_limit
 from solver.problem import Problem
 from solver.result import Result
@@ -40,12 +40,6 @@ from solver.transport.iterate import (
 from solver.transport.uncollided import Uncollided, cast_uncollided
 
 
-class SnapWarning(UserWarning):
-    """A box object of the scene is not on voxel faces and is solved as the voxels it holds
-    (the message names the object, both boxes and the voxel size; ``run.json`` keeps it under
-    ``info["warnings"]``)."""
-
-
 def solve(scene: Scene, *, radiance: bool = False, progress=None,
           error_estimate: bool = False) -> Result:
     """Solve a scene.
@@ -59,7 +53,7 @@ def solve(scene: Scene, *, radiance: bool = False, progress=None,
     progress : callable, optional
         Called as ``progress(done, total, text)`` as bands finish.
     error_estimate : bool
-        Also solve with about half the directions and on a grid of half the voxels per axis,
+        Also solve with the next smaller direction set and on a grid of half the voxels per axis,
         and estimate the discretisation error of the face totals and absorbed powers from the
         differences (:mod:`solver.error`): balance columns ``error_<quantity>`` [W] and
         ``info["error_estimate"]``.
@@ -196,7 +190,8 @@ def _guess(previous, src_norms: list):
 def _band_record(sol: BandSolution, wavelength: float) -> dict:
     return {"wavelength_nm": wavelength, "sweeps": sol.iterations, "history": sol.history,
             "order_power_W": sol.order_power, "seconds": sol.seconds,
-            "acceleration": sol.acceleration, "fixed_up": sol.fixed_up}
+            "acceleration": sol.acceleration, "fixed_up": sol.fixed_up,
+            "diamond": sol.diamond}
 
 
 def _march(scene: Scene, *, radiance: bool, progress) -> Result:

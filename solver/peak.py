@@ -79,7 +79,8 @@ class PeakTreatment:
         """
         q = scene.solve_quadrature()
         cone = np.radians(q.cone) if q.cone is not None else CONE_FACTOR * dirset.cell_half_angle
-        return cls(q.peak, phases, dirset.truncation_order, cone)
+        order = q.order if q.order is not None else dirset.truncation_order
+        return cls(q.peak, phases, order, cone)
 
     def describe(self) -> dict:
         return {"mode": self.mode, "order": self.order, "cone_deg": float(np.degrees(self.cone)),

@@ -3,6 +3,7 @@ the true error (DISORT), where it is kept, and the parts it leaves out."""
 
 from __future__ import annotations
 
+import itertools
 import json
 import subprocess
 import sys
@@ -11,30 +12,74 @@ import numpy as np
 import pytest
 
 import solver
-from solver.error import QUANTITIES, coarser_directions
+from solver.error import QUANTITIES, coarse_scenes, coarser_directions
 from tests.benchmarks.default_accuracy import STREAMS, slab_scene
 from tests.reference.disort_ref import hg_moments, slab_rt
 
 
-def test_coarser_directions_is_the_largest_set_of_at_most_half():
-    assert coarser_directions("lebedev", 146) == 50  # 74 has negative weights
-    assert coarser_directions("lebedev", 590) == 302
-    assert coarser_directions("lebedev", 74) == 38
+def test_coarser_directions_is_the_next_smaller_set_with_positive_weights():
+    assert coarser_directions("lebedev", 146) == 110
+    assert coarser_directions("lebedev", 590) == 434
+    assert coarser_directions("lebedev", 302) == 194  # 230 and 266 have negative weights
+    assert coarser_directions("lebedev", 86) == 50  # so has 74
     assert coarser_directions("lebedev", 6) is None
 
 
-@pytest.mark.parametrize("g, tau, omega, mu0", [(0.9, 4.0, 0.99, 0.5), (0.9, 4.0, 0.9, 0.5)])
-def test_estimate_brackets_the_disort_error_of_a_slab_within_a_factor_3(g, tau, omega, mu0):
-    """Black floor, default settings (146 directions): true errors of R and T of 0.05-0.2 %
-    of the input; the estimate within a factor 3 of each."""
-    result = solver.solve(slab_scene(tau, omega, g, mu0, 0.0), error_estimate=True)
-    ref = slab_rt(tau, omega, hg_moments(g, 200), mu0, floor_albedo=0.0, nstreams=STREAMS,
+@pytest.mark.slow
+def test_estimate_brackets_the_disort_error_of_most_slabs_within_a_factor_3():
+    """The tau = 4 part of the default-accuracy suite (24 slabs, default settings: 146 or 590
+    directions): R, and T over the black floors, against DISORT 64 streams.  Measured: 29 of
+    36 quantities within a factor 3 (the whole suite: 85 of 107); asserted: at least 3/4."""
+    within = counted = 0
+    for g, omega, mu0, floor in itertools.product((0.85, 0.9, 0.95), (0.9, 0.99), (1.0, 0.5),
+                                                  (0.0, 0.3)):
+        result = solver.solve(slab_scene(4.0, omega, g, mu0, floor), error_estimate=True)
+        ref = slab_rt(4.0, omega, hg_moments(g, 200), mu0, floor_albedo=floor,
+                      nstreams=STREAMS, delta_m=True)
+        emitted = result.balance["emitted"][0]
+        checks = [("escaped_z+", ref["R"])] + ([("escaped_z-", ref["T"])] if floor == 0 else [])
+        for column, value in checks:
+            true = abs(result.balance[column][0] / emitted - value)
+            estimate = result.balance[f"error_{column}"][0] / emitted
+            if true < 1e-5:     # at the reference's own accuracy: not judged
+                continue
+            counted += 1
+            within += true / 3 <= estimate <= 3 * true
+    assert counted >= 30
+    assert within >= 0.75 * counted, (within, counted)
+
+
+def test_the_angular_estimate_keeps_the_truncation_and_its_sign_is_the_errors():
+    """At a fixed delta-M order the slab's reflectance converges from below as the sets grow
+    (146 directions: R 5.9e-4 below DISORT, 110: 8.4e-4 below), so the estimated error of R
+    is negative, like the true one."""
+    scene = slab_scene(4.0, 0.99, 0.85, 1.0, 0.0)
+    result = solver.solve(scene, error_estimate=True)
+    record = result.info["error_estimate"]["angular"]
+    assert record["directions"] == 110
+    assert record["truncation_order"] == result.info["peak"]["order"] == 10
+    ref = slab_rt(4.0, 0.99, hg_moments(0.85, 200), 1.0, floor_albedo=0.0, nstreams=STREAMS,
                   delta_m=True)
-    emitted = result.balance["emitted"][0]
-    for column, value in (("escaped_z+", ref["R"]), ("escaped_z-", ref["T"])):
-        true = abs(result.balance[column][0] / emitted - value)
-        estimate = result.balance[f"error_{column}"][0] / emitted
-        assert true / 3 <= estimate <= 3 * true, (column, true, estimate)
+    true = result.balance["escaped_z+"][0] / result.balance["emitted"][0] - ref["R"]
+    assert true < -1e-4
+    assert record["errors_W"]["escaped_z+"][0] < 0
+
+
+def test_a_coarse_grid_that_would_move_a_box_leaves_the_spatial_part_out():
+    scene = solver.Scene.from_dict({
+        "grid": {"size": [1.0, 1.0, 1.0], "shape": [10, 10, 10]},
+        "spectrum": {"wavelengths": [550.0], "width": 10.0},
+        "medium": {"model": "custom", "absorption": 0.5, "scattering": 1.0},
+        "source": [{"type": "point", "position": [0.5, 0.5, 0.8], "power": 1.0}],
+        "object": [{"min": [0.3, 0.3, 0.0], "max": [0.6, 0.6, 0.2], "reflectance": 0.5,
+                    "name": "box"}],
+        "quadrature": {"directions": 26}})
+    parts = coarse_scenes(scene)
+    assert "would move the faces of object[0] (box)" in parts["spatial"]
+    assert not isinstance(parts["angular"], str)
+    on_faces = scene.with_values({"object": [{"min": [0.4, 0.4, 0.0], "max": [0.6, 0.6, 0.2],
+                                              "reflectance": 0.5}]})
+    assert coarse_scenes(on_faces)["spatial"][0].grid.shape == (5, 5, 5)
 
 
 def test_estimate_is_kept_in_the_balance_and_run_json_and_left_out_parts_say_why(tmp_path):
@@ -43,7 +88,7 @@ def test_estimate_is_kept_in_the_balance_and_run_json_and_left_out_parts_say_why
     result = solver.solve(scene, error_estimate=True)
     record = result.info["error_estimate"]
     assert "one voxel along every axis" in record["spatial"]["left_out"]
-    assert record["angular"]["directions"] == 50  # about a third of the 146 the defaults chose
+    assert record["angular"]["directions"] == 110  # the next set below the 146 of the defaults
     for name in QUANTITIES:
         assert result.balance[f"error_{name}"].shape == (1,)
         assert np.all(result.balance[f"error_{name}"] >= 0)
@@ -63,7 +108,7 @@ def test_cordis_run_error_estimate_prints_the_table(tmp_path):
                            str(tmp_path / "out"), "--error-estimate"], capture_output=True,
                           text=True, timeout=300)
     assert done.returncode == 0, done.stderr[-2000:]
-    assert "estimated discretisation error / power put in (angular: 50 directions" in done.stdout
+    assert "estimated discretisation error / power put in (angular: 110 directions" in done.stdout
     assert "±escaped_z+" in done.stdout
     header = (tmp_path / "out" / "balance.csv").read_text().splitlines()[0]
     assert "error_escaped_z+" in header

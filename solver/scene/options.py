@@ -4,8 +4,9 @@ Examples
 --------
 >>> Quadrature(directions=302).to_table()
 {'type': 'lebedev', 'directions': 302, 'peak': 'auto', 'accuracy': 'standard'}
->>> Quadrature().resolve(asymmetry=0.924, point_sources_only=False)
-Quadrature(type='lebedev', directions=146, peak='delta_m', cone=None, accuracy='standard')
+>>> q = Quadrature().resolve(asymmetry=0.924, point_sources_only=False)
+>>> q.directions, q.peak
+(146, 'delta_m')
 >>> Fluorescence(chlorophyll=0.1, raman=True).processes
 ('chlorophyll', 'raman')
 >>> SolverOptions(method="jacobi")
@@ -26,6 +27,9 @@ from solver.scene.keys import SceneError, Section, Table, choice, flag, integer,
 PEAKS = ("none", "delta_m", "characteristic")
 #: ``quadrature.accuracy``: how ``directions = "auto"`` is chosen.
 ACCURACIES = ("draft", "standard", "high")
+#: Largest delta-M truncation order ``[quadrature] order`` accepts (the largest direction set,
+#: 5810 Lebedev directions, resolves 66 moments).
+MAX_ORDER = 200
 #: Lebedev direction counts ``directions = "auto"`` picks, per accuracy and forward-peak
 #: treatment: ``(g, N)`` pairs, the first whose ``g`` is at least the asymmetry factor of the
 #: scene's sharpest phase function.  ``standard`` is the smallest set measured to meet the
@@ -70,6 +74,11 @@ class Quadrature(Section):
         ``characteristic`` only: half-angle in [degrees] of the forward cone whose scattering
         keeps travelling along the source direction; None chooses three times the half-angle of
         a direction's mean solid angle (20 degrees for 302 directions).
+    order : int or None
+        ``delta_m`` only: number of Legendre moments of the phase function the truncation
+        keeps; None chooses what the direction set resolves, (degree + 1) / 2 (10 for 146
+        directions).  The error estimate's coarser direction set keeps the order of the set it
+        checks, so that both solve the same truncated problem.
     accuracy : str
         ``"draft"``, ``"standard"`` (default) or ``"high"``: how many directions ``"auto"``
         chooses.
@@ -79,6 +88,7 @@ class Quadrature(Section):
     directions: int | str = "auto"
     peak: str = "auto"
     cone: float | None = None
+    order: int | None = None
     accuracy: str = "standard"
     key: str = field(default="quadrature", repr=False, kw_only=True)
 
@@ -97,11 +107,17 @@ class Quadrature(Section):
         if self.cone is not None:
             object.__setattr__(self, "cone", number(self.cone, f"{key}.cone", above=0.0,
                                                     below=90.0))
+        if self.order is not None:
+            order = integer(self.order, f"{key}.order", minimum=1)
+            if order > MAX_ORDER:
+                raise SceneError(f"{key}.order: at most {MAX_ORDER} moments, got {order}")
+            object.__setattr__(self, "order", order)
 
     @classmethod
     def from_table(cls, table: Any, *, key: str = "quadrature") -> Quadrature:
         """Read ``[quadrature]``."""
-        return cls(**Table(table, key, ("type", "directions", "peak", "cone", "accuracy")).data,
+        return cls(**Table(table, key, ("type", "directions", "peak", "cone", "order",
+                                                "accuracy")).data,
                    key=key)
 
     def to_table(self) -> dict:
@@ -109,6 +125,8 @@ class Quadrature(Section):
                  "accuracy": self.accuracy}
         if self.cone is not None:
             table["cone"] = self.cone
+        if self.order is not None:
+            table["order"] = self.order
         return table
 
     def resolve(self, *, asymmetry: float, point_sources_only: bool) -> Quadrature:
@@ -132,7 +150,7 @@ class Quadrature(Section):
             sizes = sorted(DIRECTION_SIZES[self.type])
             directions = next((n for n in sizes if n >= wanted), sizes[-1])
         return Quadrature(type=self.type, directions=directions, peak=peak, cone=self.cone,
-                          accuracy=self.accuracy, key=self.key)
+                          order=self.order, accuracy=self.accuracy, key=self.key)
 
 
 @dataclass(frozen=True, eq=False)

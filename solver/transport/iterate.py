@@ -142,14 +142,18 @@ class BandSolution:
     fixed_up : float
         ``diamond`` only: share of the voxel-directions of the batch whose weights the
         set-to-zero fix-up lowered, in [0, 1].
+    diamond : float
+        Share of the voxels that took diamond difference (the others the exponential or the
+        step closure), in [0, 1].
     """
 
     def __init__(self, batch: BatchSolution, band: int, iterations: int, history: list,
                  order_power: list, seconds: float, acceleration: str = "none",
-                 fixed_up: float = 0.0):
+                 fixed_up: float = 0.0, diamond: float = 0.0):
         self.batch = batch
         self.acceleration = acceleration
         self.fixed_up = fixed_up
+        self.diamond = diamond
         self.band = band
         self.state = batch.state[:, band]
         self.psi = batch.operator.split(batch.state)["psi"][..., band]
@@ -566,9 +570,13 @@ def solve_bands(problems: list, *, method: str, tolerance: float, max_iterations
                 used += 1
     batch = BatchSolution(op, final, x)
     seconds = (time.perf_counter() - t0) / nb
-    fixed_up = (np.zeros(nb) if op.codes is None
-                else np.mean(np.any(op.codes != 0, axis=4), axis=(0, 1, 2, 3)))
+    if op.codes is None:
+        fixed_up = diamond = np.zeros(nb)
+    else:
+        fixed_up = np.mean(np.any(op.codes != 0, axis=4), axis=(0, 1, 2, 3))
+        diamond = np.broadcast_to(np.mean(op.thick, axis=(0, 1, 2)), (nb,))
     if acceleration == "auto" or method == "orders":
         acceleration = "none"
     return [BandSolution(batch, b, int(used[b]), history[b], order_power[b], seconds,
-                         acceleration, float(fixed_up[b])) for b in range(nb)]
+                         acceleration, float(fixed_up[b]), float(diamond[b]))
+            for b in range(nb)]

@@ -4,6 +4,7 @@ Run from the repository root::
 
     python -m tests.benchmarks.mc_cubes                  # all cases, 2e6 photons each
     python -m tests.benchmarks.mc_cubes --photons 4000000 --case thick
+    python -m tests.benchmarks.mc_cubes --error-estimate --photons 8000000
 
 Cases (1 m cubes, 25^3 voxels, vacuum faces unless said, no ``[quadrature]`` keys):
 
@@ -21,8 +22,12 @@ Cases (1 m cubes, 25^3 voxels, vacuum faces unless said, no ``[quadrature]`` key
 
 Printed per case: the signed error [%] of the power leaving each face and absorbed in the
 medium and on surfaces, the Monte Carlo's relative standard error, the directions and
-peak treatment the defaults chose, and the solve time.  The script prints figures; it never
-fails on accuracy.
+peak treatment the defaults chose, and the solve time.  With ``--error-estimate`` the solve
+also estimates its discretisation error (``solve(..., error_estimate=True)``), printed beside
+each face total and the medium's absorbed power, and the share of those quantities whose
+estimate is within a factor 3 of the error against the Monte Carlo (counted where that error
+is at least twice the MC's standard error; for the absorbed power the sum of the faces'
+standard errors).  The script prints figures; it never fails on accuracy.
 """
 
 from __future__ import annotations
@@ -34,7 +39,7 @@ import time
 import numpy as np
 
 import solver
-from tests.benchmarks.harness import print_header
+from tests.benchmarks.harness import add_scene_options, print_header, settings
 from tests.reference.montecarlo import FACES, BeamSource, PointSource, run_monte_carlo
 from tests.reference.petzold_cases import petzold_table_path
 
@@ -98,15 +103,21 @@ def _layered(shape: int, values: tuple[float, float]) -> np.ndarray:
 CASES = ("petzold_beam", "hg_beam", "thick", "shadow", "layer")
 
 
-def run(name: str, photons: int, scheme: str | None = None) -> None:
+def run(name: str, photons: int, scheme: str | None = None,
+        values: dict | None = None, error_estimate: bool = False) -> list:
+    """Solve and print case ``name``; returns, with ``error_estimate``, the (estimate, true
+    error, MC standard error) of each face total and the medium's absorbed power, as shares
+    of the emitted power."""
     data, source, phase, a, b, boundary = _case(name)
     if scheme is not None:
         data["solver"] = {"scheme": scheme}
     scene = solver.Scene.from_dict({
         "grid": {"size": [1.0, 1.0, 1.0], "shape": [SHAPE] * 3},
         "spectrum": {"wavelengths": [550.0], "width": 10.0}, **data})
+    if values:
+        scene = scene.with_values(values)
     t0 = time.perf_counter()
-    result = solver.solve(scene)
+    result = solver.solve(scene, error_estimate=error_estimate)
     seconds = time.perf_counter() - t0
     absorption, scattering = np.broadcast_to(a, (5, 5, 5)), np.broadcast_to(b, (5, 5, 5))
     absorption, scattering = absorption.copy(), scattering.copy()
@@ -124,18 +135,46 @@ def run(name: str, photons: int, scheme: str | None = None) -> None:
     rows = [(f"escaped {f}", result.balance[f"escaped_{f}"][0] / emitted,
              mc.escaped_total[f] / mc.emitted, mc.escaped_total_stderr[f] / mc.emitted)
             for f in FACES]
-    rows.append(("absorbed medium", result.balance["absorbed_medium"][0] / emitted,
-                 mc.absorbed[~box].sum() / mc.emitted, None))
+    absorbed = mc.absorbed[~box].sum() / mc.emitted
+    # the medium's absorbed power is what the faces and surfaces do not take: the faces' part
+    # of its standard error is at most the sum of theirs
+    rows.append(("absorbed medium", result.balance["absorbed_medium"][0] / emitted, absorbed,
+                 sum(mc.escaped_total_stderr.values()) / mc.emitted))
+    columns = [f"escaped_{f}" for f in FACES] + ["absorbed_medium"]
+    checked = []
     boxes = sum(v.sum() for k, v in result.surface_absorbed.items() if k != "z-")
     floor = result.surface_absorbed["z-"].sum() if "z-" in result.surface_absorbed else 0.0
     rows.append(("absorbed floor", floor / emitted,
                  mc.surface_absorbed_total.get("z-", 0.0) / mc.emitted, None))
     rows.append(("absorbed box", boxes / emitted, mc.absorbed[box].sum() / mc.emitted, None))
-    for label, ours, ref, err in rows:
+    for i, (label, ours, ref, err) in enumerate(rows):
         if ref <= 0:
             continue
         se = "" if err is None else f"  (MC stderr {100 * err / ref:.2f} %)"
-        print(f"  {label:18s} {ours:10.5f} MC {ref:10.5f}  {100 * (ours / ref - 1):+7.2f} %{se}")
+        estimate = ""
+        if error_estimate and i < len(columns):
+            e = result.balance[f"error_{columns[i]}"][0] / emitted
+            checked.append((e, ours - ref, err))
+            estimate = f"  estimate {100 * e / ref:6.2f} %"
+        print(f"  {label:18s} {ours:10.5f} MC {ref:10.5f}  {100 * (ours / ref - 1):+7.2f} %"
+              f"{se}{estimate}")
+    return checked
+
+
+def _bracket_summary(checked: list) -> None:
+    """Share of the quantities whose estimate is within a factor 3 of the true error, over
+    those whose error vs the MC is at least twice the MC's standard error (the others' true
+    error is not known well enough to judge)."""
+    known = [(e, abs(t)) for e, t, se in checked if abs(t) >= 2.0 * se]
+    if not known:
+        print("\nno quantity's error is above twice the MC's standard error")
+        return
+    ratios = np.array([e / t for e, t in known])
+    within = np.mean((ratios >= 1 / 3) & (ratios <= 3))
+    print(f"\nerror estimate: {len(known)} of {len(checked)} quantities with an error of at "
+          f"least twice the MC standard error; within a factor 3 of it: {100 * within:.0f} %, "
+          f"at least the error: {100 * np.mean(ratios >= 1):.0f} %; median ratio "
+          f"{np.median(ratios):.2f}")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -144,10 +183,17 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--photons", type=int, default=2_000_000)
     parser.add_argument("--scheme", choices=("diamond", "exponential", "step"),
                         help="spatial scheme (default: the default)")
+    parser.add_argument("--error-estimate", action="store_true",
+                        help="also estimate the discretisation error and compare it with the "
+                        "error against the Monte Carlo")
+    add_scene_options(parser)
     args = parser.parse_args(argv)
     print_header(photons=args.photons)
+    checked = []
     for name in args.case:
-        run(name, args.photons, args.scheme)
+        checked += run(name, args.photons, args.scheme, settings(args), args.error_estimate)
+    if args.error_estimate:
+        _bracket_summary(checked)
     return 0
 
 

@@ -309,3 +309,19 @@ def test_cdom_emission_per_band_and_photon_count_follow_hawes():
         handed(CDOM_EMISSION_NM[0], edges[1], lambda em: 1.0)
         / handed(CDOM_EMISSION_NM[0], edges[1], lambda em: 1.0 / em))
     assert solver_photons == pytest.approx(gamma * absorbed_photons, rel=1e-9)
+
+
+def test_chlorophyll_fluorescence_runs_to_760_nm_in_case1_water():
+    """Bands beyond the Bricaud table's 700 nm and Pope & Fry's 727.5 nm: the march runs, the
+    spectrum-wide balance closes to 1e-6 and the emission peaks in the band holding 685 nm, the
+    bands at 740 and 760 nm receiving their (small) Gaussian share."""
+    scene = _seed_scene("seed_chlorophyll_inelastic", shape=(6, 6, 6)).replace(
+        spectrum={"start": 600.0, "stop": 760.0, "step": 20.0})
+    result = solve(scene)
+    bal = result.balance
+    assert abs(spectral_closure(bal)) <= 1e-6 * bal["emitted"].sum()
+    emission = result.inelastic_emission.sum(axis=(1, 2, 3))
+    w = result.wavelengths
+    assert w[-1] == 760.0
+    assert int(np.argmax(emission)) == int(np.argmin(np.abs(w - 685.0)))
+    assert np.all(emission[w >= 740.0] > 0)

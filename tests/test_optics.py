@@ -117,11 +117,42 @@ def test_custom_medium_is_uniform():
     assert np.all(optics.chlorophyll == 0.0)
 
 
-def test_bands_outside_pope_fry_are_an_error_when_the_scene_is_built():
+def test_bands_outside_the_tables_are_an_error_when_the_scene_is_built():
     with pytest.raises(SceneError, match=r"medium\.model.*Pope & Fry"):
         _scene({"model": "pure_water"}, [370.0, 440.0])
+    with pytest.raises(SceneError, match=r"medium\.model.*380-800 nm"):
+        _scene({"model": "pure_water"}, [440.0, 810.0])
     with pytest.raises(SceneError, match=r"medium\.model.*Bricaud"):
         _scene({"model": "case1", "chlorophyll": 1.0}, [390.0, 440.0])
+
+
+# Smith & Baker (1981), Appl. Opt. 20, 177, Table 1: a_w rows (nm, m^-1) beyond Pope & Fry.
+A_W_SMITH_BAKER = {730.0: 1.799, 740.0: 2.38, 750.0: 2.47, 800.0: 2.07}
+
+
+def test_pure_water_absorption_continues_with_smith_and_baker_to_800_nm():
+    optics = build_optics(_scene({"model": "pure_water"}, list(A_W_SMITH_BAKER)))
+    for band, lam in enumerate(A_W_SMITH_BAKER):
+        assert optics.absorption[band, 0, 0, 0] == pytest.approx(A_W_SMITH_BAKER[lam],
+                                                                 rel=RTOL)
+    # between the last Pope & Fry row (727.5 nm: 1.678) and the first Smith & Baker one used
+    middle = build_optics(_scene({"model": "pure_water"}, [728.75]))
+    assert middle.absorption[0, 0, 0, 0] == pytest.approx(0.5 * (1.678 + 1.799), rel=RTOL)
+
+
+def test_case1_phytoplankton_absorption_continues_the_red_band_beyond_700_nm():
+    """The Gaussian through the red maximum (674 nm: A_ph 0.018238) and the 700 nm row
+    (0.00248126), by hand: sigma^2 = 26^2 / (2 ln(0.018238 / 0.00248126))."""
+    var = 26.0 ** 2 / (2.0 * math.log(0.018238 / 0.00248126))
+    chl = 2.0
+    optics = build_optics(_scene({"model": "case1", "chlorophyll": chl, "cdom_440": 0.0},
+                                 [700.0, 720.0, 740.0]))
+    a_w = build_optics(_scene({"model": "pure_water"}, [700.0, 720.0, 740.0])).absorption
+    a_ph = optics.absorption[:, 0, 0, 0] - a_w[:, 0, 0, 0]
+    assert a_ph[0] == pytest.approx(0.00248126 * chl ** 1.028608, rel=RTOL)
+    for band, lam in ((1, 720.0), (2, 740.0)):
+        expected = 0.00248126 * math.exp(-((lam - 674.0) ** 2 - 26.0 ** 2) / (2 * var))
+        assert a_ph[band] == pytest.approx(expected * chl ** 1.028608, rel=1e-3)
 
 
 def test_iop_plot_is_written(tmp_path):

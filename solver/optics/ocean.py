@@ -2,7 +2,15 @@
 
 - Phytoplankton absorption a_ph = A_ph(lambda) Chl^E_ph(lambda) and particulate (phytoplankton
   plus covarying detritus) absorption a_p = A_p Chl^E_p: Bricaud et al. (1998), J. Geophys. Res.
-  103, 31033. Non-algal particles a_nap = a_p - a_ph.
+  103, 31033, tabulated 400-700 nm. Non-algal particles a_nap = a_p - a_ph.  Beyond 700 nm
+  (to 800 nm, where the pure-water table ends) A_p and A_ph continue as the long-wave flank of a
+  Gaussian red band: centred on the table's red maximum (674 nm), through its value there and
+  at 700 nm (sigma 13 nm for A_ph, 14 nm for A_p); E_p and E_ph keep their 700 nm values.  This
+  is a modelling choice, not data: at 700 nm A_ph is still 14 % of its red maximum, and the
+  tail is needed for bands up to 750 nm (chlorophyll fluorescence).  The continuation falls
+  faster than the table's last step (27 % against 17 % per 2 nm) and is 0.2 % of the maximum
+  at 720 nm.  It hardly matters there: at 720 nm and Chl = 10 mg m^-3 a_ph is 3e-4 of the
+  pure-water absorption.
 - CDOM absorption a_y(lambda) = a_y(440) exp(-S (lambda - 440)). When a_y(440) is not given it
   covaries with the particles as a_y(440) = 0.2 a_p(440), the Case-1 relation of Prieur &
   Sathyendranath (1981) as reformulated by Morel & Maritorena (2001) (Mobley 1994, Light and
@@ -37,19 +45,40 @@ B_P_550 = 0.30
 B_P_EXPONENT = 0.62
 
 
+#: Where the Bricaud coefficients are continued to (nm), and the step of the continuation.
+BRICAUD_END = 800.0
+BRICAUD_STEP = 2.0
+
+
+def red_flank(lam: np.ndarray, values: np.ndarray, beyond: np.ndarray) -> np.ndarray:
+    """The Gaussian red band through a table's red maximum (600-700 nm) and its last value,
+    evaluated at wavelengths ``beyond`` the table [nm]; same units as ``values``."""
+    red = lam >= 600.0
+    peak = int(np.argmax(np.where(red, values, -np.inf)))
+    centre, top, last = lam[peak], values[peak], values[-1]
+    variance = (lam[-1] - centre) ** 2 / (2.0 * np.log(top / last))
+    return last * np.exp(-((beyond - centre) ** 2 - (lam[-1] - centre) ** 2) / (2.0 * variance))
+
+
 @cache
 def bricaud_table() -> dict[str, np.ndarray]:
     """Bricaud et al. (1998) coefficients: ``wavelength`` [nm], ``A_p``, ``A_ph`` [m^2 mg^-1],
-    ``E_p``, ``E_ph`` (400-700 nm, 2 nm)."""
+    ``E_p``, ``E_ph`` (400-700 nm, 2 nm, as published), continued to 800 nm by
+    :func:`red_flank` (the module docstring says how and why)."""
     t = read_csv_table(BRICAUD_FILE)
-    return {
-        "wavelength": t["wavelength_nm"], "A_p": t["A_p_m2_per_mg"], "E_p": t["E_p"],
-        "A_ph": t["A_ph_m2_per_mg"], "E_ph": t["E_ph"],
-    }
+    lam = t["wavelength_nm"]
+    beyond = np.arange(lam[-1] + BRICAUD_STEP, BRICAUD_END + 0.5 * BRICAUD_STEP, BRICAUD_STEP)
+    out = {"wavelength": np.concatenate([lam, beyond])}
+    for name, column in (("A_p", "A_p_m2_per_mg"), ("A_ph", "A_ph_m2_per_mg")):
+        out[name] = np.concatenate([t[column], red_flank(lam, t[column], beyond)])
+    for name in ("E_p", "E_ph"):
+        out[name] = np.concatenate([t[name], np.full(beyond.size, t[name][-1])])
+    return out
 
 
 def check_bricaud_coverage(edges: np.ndarray) -> None:
-    """Check that every band centre lies within the Bricaud et al. (1998) table (400-700 nm).
+    """Check that every band centre lies within the Bricaud et al. (1998) table as continued
+    (400-800 nm).
 
     Parameters
     ----------
@@ -93,7 +122,7 @@ def phytoplankton_absorption(chl: np.ndarray, edges: np.ndarray) -> np.ndarray:
     chl : numpy.ndarray
         Chlorophyll-a in [mg m^-3], any shape.
     edges : numpy.ndarray
-        Band edges, shape (bands + 1,), in [nm], band centres within 400-700 nm.
+        Band edges, shape (bands + 1,), in [nm], band centres within 400-800 nm.
 
     Raises
     ------

@@ -1,4 +1,5 @@
-"""Pure sea water: absorption (Pope & Fry 1997), scattering (Morel 1974), phase function.
+"""Pure sea water: absorption (Pope & Fry 1997, Smith & Baker 1981 beyond 727.5 nm), scattering
+(Morel 1974), phase function.
 
 All coefficients are band means over the band edges of the scene's spectrum, in [m^-1].
 """
@@ -14,6 +15,8 @@ from solver.bands import band_average, band_average_function
 from solver.optics.phase import PureWater
 
 POPE_FRY_FILE = "pure_water_absorption_pope_fry_1997.csv"
+SMITH_BAKER_FILE = "pure_water_absorption_smith_baker_1981.csv"
+WATER_TABLE = "pure-water a_w (Pope & Fry 1997, Smith & Baker 1981)"
 
 #: Pure sea water scattering at 500 nm [m^-1] and its spectral exponent (Morel 1974):
 #: b_w(lambda) = 0.00288 (lambda / 500 nm)^-4.32 (S = 35-38 PSU).
@@ -51,6 +54,24 @@ def pope_fry_table() -> tuple[np.ndarray, np.ndarray]:
     return table["wavelength_nm"], table["a_w_per_m"]
 
 
+@cache
+def water_absorption_table() -> tuple[np.ndarray, np.ndarray]:
+    """Pure-water absorption over 380-800 nm: wavelengths [nm] and a_w [m^-1].
+
+    Pope & Fry (1997) to the end of their table (727.5 nm), then Smith & Baker (1981) from
+    730 nm (the next row of their 10 nm table) to 800 nm, linear in between.  Where both
+    tables overlap they differ by 5 % at 720 nm (1.231 against 1.169 m^-1) and 2 % at 700 nm;
+    in the blue Smith & Baker are several times higher (their values come from the diffuse
+    attenuation of clear natural waters), which is why Pope & Fry are kept wherever they
+    reach.
+    """
+    lam_pf, a_pf = pope_fry_table()
+    table = read_csv_table(SMITH_BAKER_FILE)
+    beyond = table["wavelength_nm"] > lam_pf[-1]
+    return (np.concatenate([lam_pf, table["wavelength_nm"][beyond]]),
+            np.concatenate([a_pf, table["a_w_per_m"][beyond]]))
+
+
 def table_band_average(
     wavelengths: np.ndarray, values: np.ndarray, edges: np.ndarray, *, table: str
 ) -> np.ndarray:
@@ -86,12 +107,12 @@ def table_band_average(
 
 
 def water_absorption(edges: np.ndarray) -> np.ndarray:
-    """Pure-water absorption a_w per band, Pope & Fry (1997), in [m^-1].
+    """Pure-water absorption a_w per band (:func:`water_absorption_table`), in [m^-1].
 
     Parameters
     ----------
     edges : numpy.ndarray
-        Band edges, shape (bands + 1,), in [nm], within 380-727.5 nm.
+        Band edges, shape (bands + 1,), in [nm], band centres within 380-800 nm.
 
     Returns
     -------
@@ -103,8 +124,8 @@ def water_absorption(edges: np.ndarray) -> np.ndarray:
     ValueError
         A band centre lies outside the table.
     """
-    lam, a_w = pope_fry_table()
-    return table_band_average(lam, a_w, edges, table="Pope & Fry (1997) a_w")
+    lam, a_w = water_absorption_table()
+    return table_band_average(lam, a_w, edges, table=WATER_TABLE)
 
 
 def seawater_scattering(edges: np.ndarray) -> np.ndarray:

@@ -192,7 +192,8 @@ class CustomMedium(Medium):
 class PureWater(Medium):
     """Pure sea water: Pope & Fry (1997) absorption, Morel (1974) scattering and phase function.
 
-    The bands must lie within the Pope & Fry table (380-727.5 nm).
+    The bands must lie within the pure-water absorption table (380-800 nm: Pope & Fry 1997,
+    then Smith & Baker 1981).
     """
 
     model: ClassVar[str] = "pure_water"

@@ -58,6 +58,7 @@ class PeakTreatment:
                     f, tr = cone_truncate(ph, cone)
                 if f > 1e-12:
                     self.f[k], truncated[k] = f, tr
+        self.phases = list(phases)
         self.first_phases = truncated
         if mode == "delta_m":
             self.collided_phases = truncated

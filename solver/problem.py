@@ -251,10 +251,11 @@ class Problem:
             (K,): the forward-peak fraction f_k of each component and the factor on b_k of the
             collided field (so ``first_scattering = (1 - f_k) b_k`` and ``collided_scattering =
             collided_scale_k b_k``, as :meth:`from_scene` computes them).
-        ``phase_first``, ``phase_collided``
-            (K, PHASE_NODES): each component's phase function of first scattering (peak removed)
-            and of the collided field, at the angles of :func:`phase_angles`, normalised on the
-            phase function's own angular rule, in [sr^-1].
+        ``phase_first``, ``phase_collided``, ``phase_full``
+            (K, PHASE_NODES): each component's phase function of first scattering (peak removed),
+            of the collided field, and as given (no peak removed: the camera's single
+            scattering), at the angles of :func:`phase_angles`, normalised on the phase
+            function's own angular rule, in [sr^-1].
         ``boundary``
             (6,): :data:`BOUNDARY_CODES` of the box faces.
         ``point_position``, ``point_power``
@@ -275,6 +276,7 @@ class Problem:
         angles = phase_angles()
         out["phase_first"] = _phase_table(self.peak.first_phases, angles)
         out["phase_collided"] = _phase_table(self.peak.collided_phases, angles)
+        out["phase_full"] = _phase_table(self.peak.phases, angles)
         out["boundary"] = np.array([BOUNDARY_CODES[t] for t in self.face_types], dtype=float)
         points = [s for s in self.scene.sources if s.type == "point"]
         beams = [s for s in self.scene.sources if s.type == "beam"]
@@ -296,10 +298,15 @@ class ViewOptics:
     """Coefficients and phase tables of the camera rays, from :meth:`Problem.saved_optics`.
 
     With p = f delta(forward) + (1 - f) p' per phase component: the uncollided light is
-    attenuated by c' = a + sum (1 - f_k) b_k and single-scattered by (1 - f_k) b_k with p'; the
-    collided light is gathered with the collided field's coefficient and phase (``delta_m``:
-    (1 - f_k) b_k and p'; otherwise b_k and p), and the view ray is attenuated by a plus the
-    collided field's scattering: the split :meth:`Problem.from_scene` makes.
+    attenuated by c' = a + sum (1 - f_k) b_k, the light the treatment keeps travelling along the
+    source's direction included, as the solve has it; towards the camera it scatters with the
+    whole b_k and p, the peak included (the exact single scattering of that light, as in the
+    TMS correction of Nakajima & Tanaka 1988: the peak is what makes the glow around a lamp,
+    and the truncated p' leaves it out).  Runs saved without ``phase_full`` scatter it by
+    (1 - f_k) b_k with p'.  The collided light is gathered with the collided field's
+    coefficient and phase (``delta_m``: (1 - f_k) b_k and p'; otherwise b_k and p), and the
+    view ray is attenuated by a plus the collided field's scattering: the split
+    :meth:`Problem.from_scene` makes.
 
     Parameters
     ----------
@@ -313,13 +320,13 @@ class ViewOptics:
     Attributes
     ----------
     b_single, b_gather : list of numpy.ndarray
-        Per component, (bands, nx, ny, nz) scattering of the uncollided and of the collided
-        light in [m^-1].
+        Per component, (bands, nx, ny, nz) scattering of the uncollided light towards the
+        camera and of the collided light in [m^-1].
     c_uncollided, c_view : numpy.ndarray
         (bands, nx, ny, nz) extinction of the uncollided light and along the view rays [m^-1].
     phase_single, phase_gather : numpy.ndarray
-        (components, PHASE_NODES) phase tables of first scattering and of the collided field,
-        [sr^-1].
+        (components, PHASE_NODES) phase tables of the uncollided light's scattering towards the
+        camera and of the collided field, [sr^-1].
     """
 
     def __init__(self, saved: dict, material: np.ndarray, absorption: np.ndarray):
@@ -327,11 +334,15 @@ class ViewOptics:
         a = np.asarray(absorption, dtype=float)
         f, scale = saved["peak_fraction"], saved["collided_scale"]
         b = [_field(saved[f"scattering_{k}"], medium) for k in range(f.size)]
-        self.b_single = [bk * (1.0 - fk) for bk, fk in zip(b, f, strict=True)]
+        first = [bk * (1.0 - fk) for bk, fk in zip(b, f, strict=True)]
         self.b_gather = [bk * sk for bk, sk in zip(b, scale, strict=True)]
-        self.c_uncollided = a + sum(self.b_single)
+        self.c_uncollided = a + sum(first)
         self.c_view = a + sum(self.b_gather)
-        self.phase_single = np.ascontiguousarray(saved["phase_first"])
+        if "phase_full" in saved:
+            self.b_single, self.phase_single = b, np.ascontiguousarray(saved["phase_full"])
+        else:
+            self.b_single = first
+            self.phase_single = np.ascontiguousarray(saved["phase_first"])
         self.phase_gather = saved["phase_collided"]
 
 

@@ -104,6 +104,52 @@ def test_single_scattering_point_source_matches_line_integral(thin_point_source,
     assert checked >= 20
 
 
+def _hg(g: float, mu: float) -> float:
+    return (1.0 - g * g) / (FOUR_PI * (1.0 + g * g - 2.0 * g * mu) ** 1.5)
+
+
+@pytest.mark.parametrize("peak", ["characteristic", "delta_m"])
+def test_single_scattering_of_a_peaked_medium_keeps_the_whole_phase_function(peak):
+    """HG 0.9 around a point source, the camera looking at the lamp (the glow): the single
+    term is quad of b p_HG(theta) P / (4 pi r^2) exp(-c' r - c_v s), the whole b and the
+    untruncated HG, with the attenuations of the treatment (uncollided c' = a + (1 - f) b;
+    along the view c_v = a + b, delta_m a + (1 - f) b), within 0.5 % per pixel (measured
+    0.1 % with this 4 degree field of view, rays passing 4 mm from the lamp, and at 20)."""
+    a, b, power, src, g = 0.05, 0.3, 1.0, np.array([0.45, 0.55, 0.6]), 0.9
+    scene = Scene.from_dict({
+        "grid": {"size": [1.0, 1.0, 1.0], "shape": [8, 8, 8]},
+        "spectrum": {"wavelengths": [550.0], "width": 10.0},
+        "medium": {"model": "custom", "absorption": a, "scattering": b,
+                   "phase": {"type": "henyey_greenstein", "g": g}},
+        "source": [{"type": "point", "position": src.tolist(), "power": power}],
+        "quadrature": {"directions": 26, "peak": peak},
+    })
+    result = solve(scene, radiance=True)
+    f = result.info["peak"]["truncated_fraction"][0]
+    assert f > 0.2    # the treatment removes a large peak: without it the glow is lost
+    c_unc = a + (1.0 - f) * b
+    c_view = a + (1.0 - f) * b if peak == "delta_m" else a + b
+    origin = np.array([0.5, -0.6, 0.5])
+    camera = make_camera(result, position=origin.tolist(), look_at=src.tolist(),
+                         up=[0.0, 0.0, 1.0], fov=4.0, resolution=[6, 4])
+    image = render(result, camera, terms=("single",))
+    dirs = pixel_directions(camera)
+    for row in range(dirs.shape[0]):
+        for col in range(dirs.shape[1]):
+            d = dirs[row, col]
+            t0, t1 = _box_span(origin, d, np.ones(3))
+
+            def integrand(t, d=d, t0=t0):
+                x = origin + t * d
+                r = float(np.linalg.norm(x - src))
+                mu = float(np.dot((x - src) / r, -d))
+                return (b * _hg(g, mu) * power / (FOUR_PI * r * r)
+                        * math.exp(-c_unc * r - c_view * (t - t0)))
+
+            reference, _ = quad(integrand, t0, t1, limit=400, epsabs=0.0, epsrel=1e-8)
+            assert image.radiance[0, row, col] == pytest.approx(reference, rel=5e-3), (row, col)
+
+
 def test_gather_of_isotropic_radiance_is_b_psi():
     """Isotropic radiance psi scattered by any phase function gives the source b psi, so a ray
     through a homogeneous box sees b psi (1 - e^{-c L}) / c (Lebedev 74, negative weights)."""

@@ -57,9 +57,16 @@ import numpy as np
 
 from solver.optics.phase import discretize_from
 from solver.problem import BOUNDARY_CODES, Problem, TablePhase, ViewOptics
+from solver.quadrature import make_directions
 from solver.result import Result
 from solver.scene import FACES, Camera, Scene
-from solver.transport.viewrays import PERIODIC, VACUUM, WALL, march_rays
+from solver.transport.viewrays import (
+    PERIODIC,
+    VACUUM,
+    WALL,
+    march_rays,
+    source_transmission,
+)
 from solver.vtkfile import write_fields
 
 TERMS = ("multiple", "single", "emission", "surfaces")
@@ -257,46 +264,46 @@ def render(
         use["multiple"] = False
     width, height = camera.resolution
     dirs = np.ascontiguousarray(pixel_directions(camera).reshape(-1, 3))
-    inputs = _Inputs(result, optics, dirs, use)
+    inputs = _Inputs(result, optics, dirs, use, camera)
     out = np.zeros((dirs.shape[0], result.nbands))
+    flags = np.array([inputs.per_pixel, use["single"], bool(inputs.volume_source.any()),
+                      use["surfaces"]])
     march_rays(np.asarray(camera.position, dtype=float), dirs, inputs.spacing, inputs.material,
-               inputs.c, inputs.c_uncollided, inputs.gather, inputs.b_gather, inputs.b_single,
-               inputs.psi, inputs.emission,
-               inputs.phase_table, inputs.point_pos, inputs.point_power, inputs.beam_dir,
-               inputs.beam_face, inputs.beam_irradiance, inputs.face_kind, inputs.wall,
-               inputs.object_exitance, np.array([use[t] for t in TERMS]), out)
+               inputs.c, inputs.kappa, inputs.visible, inputs.gather, inputs.b_gather,
+               inputs.b_single, inputs.psi, inputs.volume_source, inputs.phase_table,
+               inputs.point_pos, inputs.point_power, inputs.beam_dir, inputs.beam_face,
+               inputs.beam_irradiance, inputs.face_kind, inputs.wall, inputs.object_exitance,
+               flags, out)
     radiance = out.T.reshape(result.nbands, height, width)
     return SpectralImage(radiance, np.asarray(result.wavelengths, dtype=float).copy(),
                          np.asarray(result.band_widths, dtype=float).copy(), camera)
 
 
-class _Inputs:
-    """Arrays of the compiled ray march, cell-major with the band (and direction) axis last."""
+#: View directions on which the multiple term's gather rows are tabulated (Lebedev; each
+#: view direction takes the nearest, within about 2.5 degrees).
+VIEW_TABLE = 2030
 
-    def __init__(self, result: Result, saved: dict, dirs: np.ndarray, use: dict[str, bool]):
+
+class _Inputs:
+    """Arrays of the compiled ray march, cell-major with the band (and direction) axis last.
+
+    The multiple term is gathered once per voxel, toward the camera from the voxel's centre,
+    and enters the march as a volume source constant in the voxel (a voxel seen from
+    the camera spans a few degrees, the collided field's ordinates tens); in a box with
+    periodic faces, where one voxel is seen along many directions, it is gathered per pixel.
+    """
+
+    def __init__(self, result: Result, saved: dict, dirs: np.ndarray, use: dict[str, bool],
+                 camera: Camera):
         nb = result.nbands
         shape = result.shape
         self.spacing = np.asarray(result.spacing, dtype=float)
         self.material = np.ascontiguousarray(result.material, dtype=np.int32)
         optics = ViewOptics(saved, result.material, result.a)
         self.c = _cells_last(optics.c_view)
-        self.c_uncollided = _cells_last(optics.c_uncollided)
         self.b_single = np.ascontiguousarray(np.stack([_cells_last(b) for b in optics.b_single]))
         self.b_gather = np.ascontiguousarray(np.stack([_cells_last(b) for b in optics.b_gather]))
         self.phase_table = optics.phase_single
-        n_dir = result.weights.size
-        if use["multiple"]:
-            w = np.asarray(result.weights, dtype=float)
-            self.gather = np.ascontiguousarray(np.stack(
-                [discretize_from(TablePhase(p), result.directions, w, -dirs) * w[None, :]
-                 for p in optics.phase_gather]
-            ))
-            self.psi = np.ascontiguousarray(np.moveaxis(result.radiance, (0, 1), (3, 4)))
-        else:
-            self.gather = np.zeros((len(optics.phase_gather), dirs.shape[0], n_dir))
-            self.psi = np.zeros((1, 1, 1, nb, n_dir))
-        volume = float(np.prod(self.spacing))
-        self.emission = _cells_last(result.inelastic_emission / (4.0 * np.pi * volume))
         self.point_pos = saved.get("point_position", np.zeros((0, 3)))
         self.point_power = saved.get("point_power", np.zeros((0, nb)))
         self.beam_dir = saved.get("beam_direction", np.zeros((0, 3)))
@@ -307,6 +314,52 @@ class _Inputs:
                                   dtype=np.int64)
         self.wall = _wall_exitance(result, shape)
         self.object_exitance = _object_exitance(result, shape)
+        n_sources = self.point_pos.shape[0] + self.beam_dir.shape[0] if use["single"] else 0
+        nodes = tuple(n + 1 for n in shape)
+        self.kappa = np.zeros((n_sources, *nodes, nb))
+        self.visible = np.zeros((n_sources, *nodes))
+        if n_sources:
+            source_transmission(self.point_pos, self.beam_dir, self.beam_face, self.spacing,
+                                self.material, _cells_last(optics.c_uncollided),
+                                self.face_kind, self.kappa, self.visible)
+        volume = float(np.prod(self.spacing))
+        self.volume_source = np.zeros((*shape, nb))
+        if use["emission"]:
+            self.volume_source += _cells_last(result.inelastic_emission / (4.0 * np.pi * volume))
+        n_dir = result.weights.size
+        self.per_pixel = False
+        self.gather = np.zeros((len(optics.phase_gather), 1, n_dir))
+        self.psi = np.zeros((1, 1, 1, nb, n_dir))
+        if use["multiple"]:
+            w = np.asarray(result.weights, dtype=float)
+            table = make_directions("lebedev", VIEW_TABLE).directions
+            rows = [discretize_from(TablePhase(p), result.directions, w, table) * w[None, :]
+                    for p in optics.phase_gather]
+            psi = np.moveaxis(result.radiance, (0, 1), (3, 4))    # (nx, ny, nz, bands, N)
+            if np.any(self.face_kind == PERIODIC):
+                self.per_pixel = True
+                nearest = _nearest(-dirs, table)
+                self.gather = np.ascontiguousarray(np.stack([r[nearest] for r in rows]))
+                self.psi = np.ascontiguousarray(psi)
+            else:
+                centres = np.stack(np.meshgrid(
+                    *[(np.arange(n) + 0.5) * d for n, d in zip(shape, self.spacing, strict=True)],
+                    indexing="ij"), axis=-1).reshape(-1, 3)
+                toward = np.asarray(camera.position, dtype=float) - centres
+                toward /= np.maximum(np.linalg.norm(toward, axis=1, keepdims=True), 1e-300)
+                nearest = _nearest(toward, table).reshape(shape)
+                for q, r in enumerate(rows):
+                    self.volume_source += self.b_gather[q] * np.einsum(
+                        "xyzbm,xyzm->xyzb", psi, r[nearest], optimize=True)
+
+
+def _nearest(directions: np.ndarray, table: np.ndarray) -> np.ndarray:
+    """Index of the nearest table direction of each of ``directions`` (n, 3)."""
+    out = np.empty(directions.shape[0], dtype=np.int64)
+    for start in range(0, directions.shape[0], 8192):
+        chunk = directions[start:start + 8192]
+        out[start:start + chunk.shape[0]] = np.argmax(chunk @ table.T, axis=1)
+    return out
 
 
 def _cells_last(field: np.ndarray) -> np.ndarray:

@@ -67,45 +67,131 @@ def _shadow_tau(origin, direction, length, cell, spacing, material, c, face_kind
     return False
 
 
+@numba.njit(cache=True, parallel=True)
+def source_transmission(point_pos, beam_dir, beam_face, spacing, material, c_unc, face_kind,
+                        kappa, visible):
+    """The uncollided light of every source at every voxel corner (node), for the camera's
+    single scattering: ``kappa`` (sources, nx + 1, ny + 1, nz + 1, bands), the mean extinction
+    [m^-1] along the path from the source (a point source, then the beams: back to the face
+    they enter) to the node, and ``visible`` (same without bands), 1 where the light gets there
+    and 0 where an object or a non-periodic face stops it.  Filled in place."""
+    nx, ny, nz = material.shape
+    n_points = point_pos.shape[0]
+    n_sources = n_points + beam_dir.shape[0]
+    size = (nx * spacing[0], ny * spacing[1], nz * spacing[2])
+    for index in numba.prange((nx + 1) * (ny + 1) * (nz + 1)):
+        k = index % (nz + 1)
+        j = (index // (nz + 1)) % (ny + 1)
+        i = index // ((nz + 1) * (ny + 1))
+        node = np.array([i * spacing[0], j * spacing[1], k * spacing[2]])
+        back = np.empty(3)
+        x = np.empty(3)
+        cell = np.empty(3, dtype=np.int64)
+        steps = np.empty(3, dtype=np.int64)
+        t_next = np.empty(3)
+        t_delta = np.empty(3)
+        tau = np.empty(c_unc.shape[3])
+        for s in range(n_sources):
+            target = -1
+            if s < n_points:
+                for e in range(3):
+                    back[e] = point_pos[s, e] - node[e]
+                length = math.sqrt(back[0] ** 2 + back[1] ** 2 + back[2] ** 2)
+                if length == 0.0:
+                    visible[s, i, j, k] = 1.0
+                    kappa[s, i, j, k, :] = 0.0
+                    continue
+                for e in range(3):
+                    back[e] /= length
+            else:
+                q = s - n_points
+                target = beam_face[q]
+                for e in range(3):
+                    back[e] = -beam_dir[q, e]
+                axis = target // 2
+                plane = size[axis] if target % 2 == 1 else 0.0
+                length = (plane - node[axis]) / back[axis] if back[axis] != 0.0 else 0.0
+            visible[s, i, j, k] = 0.0
+            kappa[s, i, j, k, :] = 0.0
+            if length <= 0.0:
+                # on the entry face of a beam
+                visible[s, i, j, k] = 1.0
+                continue
+            shape = (nx, ny, nz)
+            for e in range(3):
+                # a corner is in the voxel the path from it runs through first
+                x[e] = node[e] + 1e-9 * spacing[e] * back[e]
+                cell[e] = min(max(int(math.floor(x[e] / spacing[e])), 0), shape[e] - 1)
+            if material[cell[0], cell[1], cell[2]] != 0:
+                continue
+            if _shadow_tau(x, back, np.inf if target >= 0 else length, cell, spacing, material,
+                           c_unc, face_kind, target, tau, steps, t_next, t_delta):
+                visible[s, i, j, k] = 1.0
+                for b in range(tau.shape[0]):
+                    kappa[s, i, j, k, b] = tau[b] / length
+
+
 @numba.njit(cache=True)
-def _single(x, i, j, k, v, spacing, material, c, b_k, phase_table, point_pos, point_power,
-            beam_dir, beam_face, beam_irradiance, face_kind, tau, out, back, cell, steps, t_next,
-            t_delta):
+def _single(x, i, j, k, v, spacing, b_k, phase_table, point_pos, point_power, beam_dir,
+            beam_face, beam_irradiance, kappa, visible, box, out):
     """Single scattering of the uncollided light toward unit ``v`` at point ``x`` (3,) [m] in
-    voxel (i, j, k), out (bands,) in [W m^-3 sr^-1]; ``tau``, ``back`` and the walk buffers are
-    scratch space."""
+    voxel (i, j, k), out (bands,) in [W m^-3 sr^-1].  The uncollided light's attenuation is
+    exp(-kappa r) with the visible share and ``kappa`` interpolated trilinearly from the voxel
+    corners (visible corners only) and r the exact distance to the source (for a beam, back
+    to its entry face): exact in a homogeneous medium, and smooth across shadow edges."""
     nb = out.shape[0]
     out[:] = 0.0
     ncomp = b_k.shape[0]
-    for s in range(point_pos.shape[0]):
-        rx, ry, rz = x[0] - point_pos[s, 0], x[1] - point_pos[s, 1], x[2] - point_pos[s, 2]
-        r = math.sqrt(rx * rx + ry * ry + rz * rz)
-        if r == 0.0:
+    n_points = point_pos.shape[0]
+    weights = np.empty(8)
+    corners = np.empty((8, 3), dtype=np.int64)
+    phase = np.empty(ncomp)
+    kap = np.empty(nb)
+    for e in range(3):
+        u = x[e] / spacing[e]
+        n = kappa.shape[1 + e] - 1
+        lo = min(max(int(math.floor(u)), 0), n - 1)
+        f = min(max(u - lo, 0.0), 1.0)
+        for c in range(8):
+            bit = (c >> (2 - e)) & 1
+            corners[c, e] = lo + bit
+            w = f if bit else 1.0 - f
+            weights[c] = w if e == 0 else weights[c] * w
+    for s in range(n_points + beam_dir.shape[0]):
+        share = 0.0
+        for c in range(8):
+            share += weights[c] * visible[s, corners[c, 0], corners[c, 1], corners[c, 2]]
+        if share <= 0.0:
             continue
-        rx, ry, rz = rx / r, ry / r, rz / r
-        back[0], back[1], back[2] = -rx, -ry, -rz
-        cell[0], cell[1], cell[2] = i, j, k
-        if not _shadow_tau(x, back, r, cell, spacing, material, c, face_kind, -1, tau, steps,
-                           t_next, t_delta):
-            continue
-        cosine = rx * v[0] + ry * v[1] + rz * v[2]
-        geometric = 1.0 / (4.0 * math.pi * r * r)
+        if s < n_points:
+            rx, ry, rz = x[0] - point_pos[s, 0], x[1] - point_pos[s, 1], x[2] - point_pos[s, 2]
+            r = math.sqrt(rx * rx + ry * ry + rz * rz)
+            if r == 0.0:
+                continue
+            cosine = (rx * v[0] + ry * v[1] + rz * v[2]) / r
+            geometric = 1.0 / (4.0 * math.pi * r * r)
+        else:
+            q = s - n_points
+            axis = beam_face[q] // 2
+            plane = box[axis] if beam_face[q] % 2 == 1 else 0.0
+            r = (plane - x[axis]) / -beam_dir[q, axis]
+            cosine = beam_dir[q, 0] * v[0] + beam_dir[q, 1] * v[1] + beam_dir[q, 2] * v[2]
+            geometric = 1.0
         for q in range(ncomp):
-            p = _phase(phase_table, q, cosine)
-            for b in range(nb):
-                out[b] += b_k[q, i, j, k, b] * p * point_power[s, b] * geometric * math.exp(-tau[b])
-    for s in range(beam_dir.shape[0]):
-        dx, dy, dz = beam_dir[s, 0], beam_dir[s, 1], beam_dir[s, 2]
-        back[0], back[1], back[2] = -dx, -dy, -dz
-        cell[0], cell[1], cell[2] = i, j, k
-        if not _shadow_tau(x, back, np.inf, cell, spacing, material, c, face_kind, beam_face[s],
-                           tau, steps, t_next, t_delta):
-            continue
-        cosine = dx * v[0] + dy * v[1] + dz * v[2]
-        for q in range(ncomp):
-            p = _phase(phase_table, q, cosine)
-            for b in range(nb):
-                out[b] += b_k[q, i, j, k, b] * p * beam_irradiance[s, b] * math.exp(-tau[b])
+            phase[q] = _phase(phase_table, q, cosine)
+        kap[:] = 0.0
+        for c in range(8):
+            ii, jj, kk = corners[c, 0], corners[c, 1], corners[c, 2]
+            w = weights[c] * visible[s, ii, jj, kk]
+            if w > 0.0:
+                for b in range(nb):
+                    kap[b] += w * kappa[s, ii, jj, kk, b]
+        depth = max(r, 0.0) / share
+        for b in range(nb):
+            power = point_power[s, b] if s < n_points else beam_irradiance[s - n_points, b]
+            scale = power * geometric * share * math.exp(-kap[b] * depth)
+            for q in range(ncomp):
+                out[b] += b_k[q, i, j, k, b] * phase[q] * scale
 
 
 @numba.njit(cache=True)
@@ -127,8 +213,8 @@ def _entry(o, d, size, face_kind):
 
 
 @numba.njit(cache=True)
-def _march_one(o, d, pix, spacing, material, c, c_unc, gather, b_gather, b_single, psi,
-               emission, phase_table, point_pos, point_power, beam_dir, beam_face,
+def _march_one(o, d, pix, spacing, material, c, kappa, visible, gather, b_gather, b_single,
+               psi, emission, phase_table, point_pos, point_power, beam_dir, beam_face,
                beam_irradiance, face_kind, wall, object_exitance, use, out):
     """Radiance (bands,) reaching the camera at ``o`` along the ray of pixel ``pix`` (travel
     direction -d), added to ``out`` [W m^-2 sr^-1]."""
@@ -155,16 +241,13 @@ def _march_one(o, d, pix, spacing, material, c, c_unc, gather, b_gather, b_singl
     if material[cell[0], cell[1], cell[2]] != 0:
         return
     transmittance = np.ones(nb)
+    crossing = np.empty(nb)
+    along = np.empty(nb)
+    between = np.empty(nb)
     source = np.empty(nb)
     single = np.empty(nb)
-    tau = np.empty(nb)
     v = -d
     x = np.empty(3)
-    back = np.empty(3)
-    shadow_cell = np.empty(3, dtype=np.int64)
-    shadow_steps = np.empty(3, dtype=np.int64)
-    shadow_next = np.empty(3)
-    shadow_delta = np.empty(3)
     has_sources = point_pos.shape[0] + beam_dir.shape[0] > 0
     t = t_in
     for _ in range(_MAX_STEPS):
@@ -184,8 +267,11 @@ def _march_one(o, d, pix, spacing, material, c, c_unc, gather, b_gather, b_singl
                     source[b] += b_gather[q, i, j, k, b] * acc
         for b in range(nb):
             ct = c[i, j, k, b] * seg
-            path = seg if ct < 1e-9 else -math.expm1(-ct) / c[i, j, k, b]
-            out[b] += transmittance[b] * source[b] * path
+            kept = math.exp(-ct)
+            if source[b] != 0.0:
+                path = seg if ct < 1e-9 else (1.0 - kept) / c[i, j, k, b]
+                out[b] += transmittance[b] * source[b] * path
+            crossing[b] = kept
         if use[1] and seg > 0.0 and has_sources and b_single[:, i, j, k, :].max() > 0.0:
             pieces = 1
             for s in range(point_pos.shape[0]):
@@ -196,18 +282,23 @@ def _march_one(o, d, pix, spacing, material, c, c_unc, gather, b_gather, b_singl
                 r = max(math.sqrt(ex * ex + ey * ey + ez * ez) - 0.5 * seg, 1e-6 * seg)
                 pieces = max(pieces, min(64, int(math.ceil(4.0 * seg / r))))
             h = seg / pieces
+            for b in range(nb):
+                # attenuation from the voxel's entry to the first sample, then per sample
+                first = (math.sqrt(crossing[b]) if pieces == 1
+                         else math.exp(-c[i, j, k, b] * 0.5 * h))
+                along[b] = transmittance[b] * first
+                between[b] = first * first
             for p in range(pieces):
                 ts = t + (p + 0.5) * h
                 for e in range(3):
                     x[e] = o[e] + ts * d[e]
-                _single(x, i, j, k, v, spacing, material, c_unc, b_single, phase_table,
-                        point_pos, point_power, beam_dir, beam_face, beam_irradiance, face_kind,
-                        tau, single, back, shadow_cell, shadow_steps, shadow_next, shadow_delta)
+                _single(x, i, j, k, v, spacing, b_single, phase_table, point_pos, point_power,
+                        beam_dir, beam_face, beam_irradiance, kappa, visible, size, single)
                 for b in range(nb):
-                    out[b] += (transmittance[b] * math.exp(-c[i, j, k, b] * (ts - t))
-                               * single[b] * h)
+                    out[b] += along[b] * single[b] * h
+                    along[b] *= between[b]
         for b in range(nb):
-            transmittance[b] *= math.exp(-c[i, j, k, b] * seg)
+            transmittance[b] *= crossing[b]
         if transmittance.max() < MIN_TRANSMITTANCE:
             return
         t = t_exit
@@ -234,9 +325,9 @@ def _march_one(o, d, pix, spacing, material, c, c_unc, gather, b_gather, b_singl
 
 
 @numba.njit(cache=True, parallel=True)
-def march_rays(o, dirs, spacing, material, c, c_unc, gather, b_gather, b_single, psi, emission,
-               phase_table, point_pos, point_power, beam_dir, beam_face, beam_irradiance,
-               face_kind, wall, object_exitance, use, out):
+def march_rays(o, dirs, spacing, material, c, kappa, visible, gather, b_gather, b_single, psi,
+               emission, phase_table, point_pos, point_power, beam_dir, beam_face,
+               beam_irradiance, face_kind, wall, object_exitance, use, out):
     """Every pixel's ray into ``out`` (pixels, bands) in [W m^-2 sr^-1].
 
     Parameters
@@ -249,16 +340,20 @@ def march_rays(o, dirs, spacing, material, c, c_unc, gather, b_gather, b_single,
         (3,) voxel edge lengths in [m].
     material : numpy.ndarray
         (nx, ny, nz) int32, 0 for medium.
-    c, c_unc : numpy.ndarray
-        (nx, ny, nz, bands) extinction along the view ray and of the uncollided light [m^-1].
+    c : numpy.ndarray
+        (nx, ny, nz, bands) extinction along the view ray [m^-1].
+    kappa, visible : numpy.ndarray
+        The uncollided light at the voxel corners (:func:`source_transmission`).
     gather : numpy.ndarray
-        (components, pixels, N) weights times phase cell means toward each view direction.
+        (components, pixels, N) weights times phase cell means toward each view direction
+        (a dummy with ``use[0]`` False: the multiple term is then part of ``emission``).
     b_gather, b_single : numpy.ndarray
         (components, nx, ny, nz, bands) scattering of the collided and of the uncollided light.
     psi : numpy.ndarray
         (nx, ny, nz, bands, N) collided radiance [W m^-2 sr^-1] (a dummy when not gathered).
     emission : numpy.ndarray
-        (nx, ny, nz, bands) isotropic volume emission [W m^-3 sr^-1].
+        (nx, ny, nz, bands) volume source toward the camera, constant in each voxel
+        [W m^-3 sr^-1] (inelastic emission, and the multiple term where it is taken per voxel).
     phase_table : numpy.ndarray
         (components, nodes) phase function of first scattering on psi = pi u^2 [sr^-1].
     point_pos, point_power : numpy.ndarray
@@ -277,6 +372,6 @@ def march_rays(o, dirs, spacing, material, c, c_unc, gather, b_gather, b_single,
         (pixels, bands) output, added to.
     """
     for pix in numba.prange(dirs.shape[0]):
-        _march_one(o, dirs[pix], pix, spacing, material, c, c_unc, gather, b_gather, b_single,
-                   psi, emission, phase_table, point_pos, point_power, beam_dir, beam_face,
-                   beam_irradiance, face_kind, wall, object_exitance, use, out[pix])
+        _march_one(o, dirs[pix], pix, spacing, material, c, kappa, visible, gather, b_gather,
+                   b_single, psi, emission, phase_table, point_pos, point_power, beam_dir,
+                   beam_face, beam_irradiance, face_kind, wall, object_exitance, use, out[pix])

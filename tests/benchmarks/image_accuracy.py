@@ -1,0 +1,132 @@
+"""Camera images at the settings a user gets against an unbiased renderer (Mitsuba 3).
+
+Run from the repository root (Mitsuba: ``pip install mitsuba``; its LLVM variant needs Debian
+``libllvm19``)::
+
+    python -m tests.benchmarks.image_accuracy --passes 6 --spp 2048 --keep refs/
+    python -m tests.benchmarks.image_accuracy --reference refs/*.npy   # reuse the passes
+
+The scene is ``datasets/scenes/turbid_cube.toml`` (the seed-like scene: HG 0.9 water in a 1 m
+box, a lamp near the top, Lambertian floor and back wall, a box on the floor, the camera
+outside the open front face) with its ``[quadrature]`` keys at the defaults (``--set`` changes
+any), solved with the radiance kept and rendered in one band (``--band``, 560 nm) by
+``solver.render.render``.  The reference is the mean of independent Mitsuba passes
+(:mod:`tests.reference.mitsuba_render`); the spread of the passes gives its own standard error.
+
+Printed, over 20 x 20-pixel blocks: the rms and largest relative difference, the share of blocks
+within 10 %, beside the reference's standard error; the glow core (20 x 20 pixels centred on the
+lamp's image) and the column under the lamp (20-pixel windows below it); and the times of the
+solve, the render (after a warm-up render) and the reference.  The script prints figures; it
+never fails.
+"""
+
+from __future__ import annotations
+
+import argparse
+import glob
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+import solver
+from solver.render import make_camera, pixel_directions, render
+from tests.benchmarks.harness import add_scene_options, print_header, settings
+
+BLOCK = 20
+DEFAULTS = {"quadrature.directions": "auto", "quadrature.peak": "auto"}
+
+
+def blocks(image: np.ndarray) -> np.ndarray:
+    """Means over BLOCK x BLOCK pixels (the edge rows and columns left over are dropped)."""
+    h, w = (n // BLOCK * BLOCK for n in image.shape)
+    return image[:h, :w].reshape(h // BLOCK, BLOCK, w // BLOCK, BLOCK).mean(axis=(1, 3))
+
+
+def lamp_pixel(result, scene) -> tuple[int, int]:
+    """The pixel (row, column) holding the image of the scene's first point source."""
+    camera = make_camera(result)
+    dirs = pixel_directions(camera)
+    to_lamp = np.asarray(scene.sources[0].position, float) - np.asarray(camera.position, float)
+    cosines = dirs @ (to_lamp / np.linalg.norm(to_lamp))
+    row, col = np.unravel_index(int(np.argmax(cosines)), cosines.shape)
+    return int(row), int(col)
+
+
+def window(image: np.ndarray, row: int, col: int) -> float:
+    """Mean over the BLOCK x BLOCK pixels centred on (row, col), cut at the image's edges."""
+    half = BLOCK // 2
+    return float(image[max(row - half, 0):row + half, max(col - half, 0):col + half].mean())
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--scene", default=str(solver.data_path("scenes", "turbid_cube.toml")))
+    parser.add_argument("--band", type=float, default=560.0, help="band centre [nm]")
+    parser.add_argument("--reference", nargs="+", help="Mitsuba passes (.npy) to reuse")
+    parser.add_argument("--passes", type=int, default=4)
+    parser.add_argument("--spp", type=int, default=2048, help="samples per pixel and pass")
+    parser.add_argument("--keep", type=Path, help="folder to keep the rendered passes in")
+    add_scene_options(parser)
+    args = parser.parse_args(argv)
+    print_header()
+    scene = solver.Scene.from_toml(args.scene).with_values({**DEFAULTS, **settings(args)})
+    band = int(np.argmin(np.abs(np.asarray(scene.spectrum.wavelengths) - args.band)))
+
+    t0 = time.perf_counter()
+    result = solver.solve(scene, radiance=True)
+    t_solve = time.perf_counter() - t0
+    render(result)                                   # warm-up (compiles the camera rays)
+    t0 = time.perf_counter()
+    ours = render(result).radiance[band]
+    t_render = time.perf_counter() - t0
+
+    t0 = time.perf_counter()
+    if args.reference:
+        paths = sorted(p for pattern in args.reference for p in glob.glob(pattern))
+        passes = [np.load(p) for p in paths]
+        source = f"{len(passes)} passes read ({', '.join(paths)})"
+    else:
+        from tests.reference.mitsuba_render import render_reference
+
+        passes = []
+        for k in range(args.passes):
+            passes.append(render_reference(scene, band, spp=args.spp, seed=1000 * (k + 1)))
+            if args.keep:
+                args.keep.mkdir(parents=True, exist_ok=True)
+                np.save(args.keep / f"pass{k}.npy", passes[-1])
+        source = f"{args.passes} passes of {args.spp} spp rendered"
+    t_ref = time.perf_counter() - t0
+
+    per_pass = np.stack([blocks(p) for p in passes])
+    ref = per_pass.mean(axis=0)
+    stderr = (per_pass.std(axis=0, ddof=1) / np.sqrt(len(passes)) / ref
+              if len(passes) > 1 else np.full(ref.shape, np.nan))
+    rel = blocks(ours) / ref - 1.0
+    row, col = lamp_pixel(result, scene)
+    reference = np.mean(passes, axis=0)
+    core = window(ours, row, col) / window(reference, row, col) - 1.0
+    under = [window(ours, r, col) / window(reference, r, col) - 1.0
+             for r in range(row + BLOCK, ours.shape[0] - BLOCK // 2 + 1, BLOCK)]
+    print(f"\nscene {args.scene}, band {scene.spectrum.wavelengths[band]:g} nm, "
+          f"{result.info['directions']} directions, peak {result.info['peak']['mode']}")
+    print(f"solve {t_solve:.1f} s, render {t_render:.2f} s "
+          f"({ours.shape[1]} x {ours.shape[0]} pixels), reference {t_ref:.1f} s ({source})")
+    print(f"reference standard error per block: rms {100 * np.sqrt(np.nanmean(stderr ** 2)):.1f} %,"
+          f" largest {100 * np.nanmax(stderr):.1f} %")
+    within = np.mean(np.abs(rel) <= 0.1)
+    print(f"blocks {BLOCK} x {BLOCK}: rms {100 * np.sqrt(np.mean(rel ** 2)):.1f} %, largest "
+          f"{100 * np.abs(rel).max():.1f} %, within 10 %: {100 * within:.0f} %")
+    print(f"glow core ({BLOCK} x {BLOCK} pixels centred on the lamp's image at row {row}, "
+          f"column {col}): {100 * core:+.1f} %")
+    print(f"column under the lamp ({BLOCK}-pixel windows centred on column {col}, down): "
+          + " ".join(f"{100 * v:+.0f}" for v in under) + " %")
+    with np.printoptions(precision=2, suppress=True, linewidth=200):
+        print("\nrelative difference per block:\n", rel)
+        print("\nreference standard error per block:\n", stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -24,12 +24,14 @@ from cordisviz.comparison import compare
 from cordisviz.image import render
 from cordisviz.solving import solve_and_save
 from cordisviz.sweep import CSV_FILE, read_sweep, run_sweep
+from cordisviz.tables import format_convergence
 from cordisviz.viewer import FIELDS, MODES, show
 from solver import __version__
 from solver.fields import VOXEL_POWERS
 from solver.render import TERMS
 
 EXIT_USER_ERROR = 2
+EXIT_UNCONVERGED = 3
 EXIT_INTERRUPTED = 130
 
 
@@ -78,8 +80,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     Returns
     -------
     int
-        Exit status: 0 on success, 1 when a demo experiment failed, 2 on a user error, 130
-        when interrupted.
+        Exit status: 0 on success, 1 when a demo experiment failed, 2 on a user error, 3 when
+        ``cordis run`` saved a run some of whose bands did not converge (unless
+        ``--allow-unconverged``), 130 when interrupted.
     """
     parser = build_parser()
     args = parser.parse_args(list(sys.argv[1:] if argv is None else argv))
@@ -124,7 +127,9 @@ def _add_run(verbs) -> None:
         ),
     )
     run.add_argument("scene", type=Path, help="scene file (.toml)")
-    run.add_argument("-o", "--output", type=Path, help="output folder (default: out/<scene name>)")
+    run.add_argument("-o", "--output", type=_folder_name,
+                     help="output folder (default: out/<scene name>); new, empty or holding an "
+                          "earlier run, which the new run replaces whole")
     run.add_argument(
         "--save-radiance", action="store_true", help="also save the angular radiance and source"
     )
@@ -134,6 +139,10 @@ def _add_run(verbs) -> None:
         help="also solve with half the directions and half the voxels per axis and estimate "
              "the discretisation error of the face totals and absorbed powers (balance.csv "
              "error_* columns, run.json error_estimate)")
+    run.add_argument(
+        "--allow-unconverged", action="store_true",
+        help="exit 0 even when some bands ran out of sweeps before meeting the tolerance "
+             "(the run is saved either way; without this flag such a run exits with 3)")
     run.set_defaults(handler=_run)
 
 
@@ -141,9 +150,13 @@ def _run(args: argparse.Namespace) -> int:
     scene = solver.Scene.from_toml(args.scene)
     output = args.output or Path("out") / args.scene.stem
     with _warnings_as_notes():
-        solve_and_save(scene, output, radiance=args.save_radiance,
-                       label=f"solving {args.scene.name}", quiet=args.quiet, report=True,
-                       error_estimate=args.error_estimate)
+        result = solve_and_save(scene, output, radiance=args.save_radiance,
+                                label=f"solving {args.scene.name}", quiet=args.quiet,
+                                report=True, error_estimate=args.error_estimate)
+    if not result.info.get("converged", True) and not args.allow_unconverged:
+        print(f"cordis: not converged: {format_convergence(result)}; the run is saved in "
+              f"{output} (--allow-unconverged exits 0)", file=sys.stderr)
+        return EXIT_UNCONVERGED
     return 0
 
 
@@ -399,6 +412,13 @@ def _refused_values() -> Iterator[None]:
         yield
     except ValueError as err:
         raise CliError(str(err)) from None
+
+
+def _folder_name(text: str) -> Path:
+    """An output folder name from the command line (an empty one would mean ``.``)."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError("the output folder name is empty")
+    return Path(text)
 
 
 def _check_figure(path: Path) -> None:

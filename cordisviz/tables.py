@@ -54,8 +54,36 @@ def format_balance(result: Result) -> str:
     head, *lines = aligned([header, *rows])
     rule = "-" * len(head)
     table = "\n".join([head, rule, *lines[:-1], rule, lines[-1]])
+    table += "\n" + format_convergence(result)
     errors = format_errors(result)
     return table if errors is None else table + "\n\n" + errors
+
+
+def format_convergence(result: Result) -> str:
+    """One line on the iteration of every band: converged or not, sweeps, largest residual.
+
+    Parameters
+    ----------
+    result : Result
+        A solve's result (``info["bands"]`` with ``converged``, ``iterations``, ``residual``).
+
+    Returns
+    -------
+    str
+        ``converged: all 16 bands (...)`` or ``2 of 16 bands did not converge: 440, 460 nm
+        (...)``; ``convergence: not recorded`` for runs saved before it was recorded.
+    """
+    bands = [b for b in result.info.get("bands", []) if "converged" in b]
+    if not bands:
+        return "convergence: not recorded"
+    worst = max(b["residual"] for b in bands)
+    sweeps = f"{min(b['iterations'] for b in bands)}-{max(b['iterations'] for b in bands)}"
+    detail = f"largest residual {worst:.2e}, {sweeps} sweeps per band"
+    short = [b for b in bands if not b["converged"]]
+    if not short:
+        return f"converged: all {len(bands)} bands ({detail})"
+    names = ", ".join(f"{b['wavelength_nm']:g}" for b in short)
+    return f"{len(short)} of {len(bands)} bands did not converge: {names} nm ({detail})"
 
 
 def format_errors(result: Result) -> str | None:

@@ -10,7 +10,7 @@ True
 """
 
 from solver._data import data_path
-from solver.march import SnapWarning, solve
+from solver.march import ConvergenceWarning, SnapWarning, solve
 from solver.optics.medium import build_optics
 from solver.problem import Problem
 from solver.result import Result, load
@@ -58,6 +58,7 @@ __all__ = [
     "BoxObject",
     "Camera",
     "Case1Water",
+    "ConvergenceWarning",
     "CustomMedium",
     "Fluorescence",
     "FournierForand",

@@ -19,6 +19,7 @@ from threadpoolctl import threadpool_limits
 
 from solver.error import estimate_errors
 from solver.grid import snapped_objects
+from solver.losses import check_losses
 from solver.memory import check_memory, memory_limit
 from solver.problem import Problem
 from solver.result import Result
@@ -46,6 +47,13 @@ class SnapWarning(UserWarning):
     ``info["warnings"]``)."""
 
 
+class ConvergenceWarning(UserWarning):
+    """Some bands ran out of sweeps (``solver.max_iterations``) before meeting the tolerance:
+    their tallies hold the last iterate and the balance residual shows what is missing
+    (``info["converged"]`` is False, and each entry of ``info["bands"]`` says ``converged``,
+    ``iterations`` and ``residual``)."""
+
+
 def solve(scene: Scene, *, radiance: bool = False, progress=None,
           error_estimate: bool = False) -> Result:
     """Solve a scene.
@@ -67,6 +75,14 @@ def solve(scene: Scene, *, radiance: bool = False, progress=None,
     Returns
     -------
     Result
+        ``info["converged"]`` tells whether every band met the tolerance; a solve that leaves
+        some band short warns (:class:`ConvergenceWarning`).
+
+    Raises
+    ------
+    SceneError
+        When the scene does not fit in memory, or is closed and lossless in some band (no
+        vacuum face, no absorption, every surface of reflectance 1: no steady solution).
     """
     # The sweeps run on numba's threads; BLAS threads on top of them only contend (the
     # scattering source asks for its own, between sweeps).
@@ -194,7 +210,9 @@ def _guess(previous, src_norms: list):
 
 
 def _band_record(sol: BandSolution, wavelength: float) -> dict:
-    return {"wavelength_nm": wavelength, "sweeps": sol.iterations, "history": sol.history,
+    return {"wavelength_nm": wavelength, "converged": sol.converged,
+            "iterations": sol.iterations, "residual": sol.residual,
+            "sweeps": sol.iterations, "history": sol.history,
             "order_power_W": sol.order_power, "seconds": sol.seconds,
             "acceleration": sol.acceleration, "fixed_up": sol.fixed_up}
 
@@ -207,6 +225,7 @@ def _march(scene: Scene, *, radiance: bool, progress) -> Result:
     limit = memory_limit()
     memory = check_memory(scene, radiance=radiance, limit=limit)
     problem = Problem.from_scene(scene)
+    check_losses(problem)
     notes = snapped_objects(scene, problem.geometry)
     for note in notes:
         warnings.warn(note, SnapWarning, stacklevel=3)
@@ -255,7 +274,17 @@ def _march(scene: Scene, *, radiance: bool, progress) -> Result:
             if progress is not None:
                 progress(band + 1, nb, f"{wavelength:g} nm")
     timings["total_s"] = time.perf_counter() - t_start
+    short = [b for b in bands if not b["converged"]]
+    if short:
+        worst = max(short, key=lambda b: b["residual"])
+        warnings.warn(
+            f"{len(short)} of {nb} bands did not converge within solver.max_iterations = "
+            f"{opts.max_iterations} (tolerance {opts.tolerance:g}; worst: "
+            f"{worst['wavelength_nm']:g} nm, residual {worst['residual']:.3g} after "
+            f"{worst['iterations']} sweeps): raise solver.max_iterations or loosen "
+            f"solver.tolerance", ConvergenceWarning, stacklevel=3)
     info = {
+        "converged": not short,
         "method": opts.method,
         "scheme": opts.scheme,
         "precision": opts.precision,

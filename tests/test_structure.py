@@ -129,14 +129,14 @@ def test_no_import_cycle(package):
 #: layer and the layers above it, never one below.
 LAYERS = (
     ("solver.faces", "solver.fields", "solver.bands", "solver.quadrature", "solver._data",
-     "solver.vtkfile"),
+     "solver.vtkfile", "solver.runfolder"),
     ("solver.optics",),
     ("solver.scene",),
     ("solver.grid", "solver.peak"),
     ("solver.transport",),
     ("solver.problem", "solver.memory"),
     ("solver.march", "solver.tally", "solver.balance", "solver.result", "solver.vtkio",
-     "solver.render", "solver.error"),
+     "solver.render", "solver.error", "solver.losses"),
     ("solver",),
 )
 

@@ -142,12 +142,20 @@ class BandSolution:
     fixed_up : float
         ``diamond`` only: share of the voxel-directions of the batch whose weights the
         set-to-zero fix-up lowered, in [0, 1].
+    converged : bool
+        The band met its stopping test within the sweep budget (a band without light does).
+    residual : float
+        The measure the stopping test compared with the tolerance, at the end: for orders the
+        estimated remainder of the series relative to the solution, for krylov the residual
+        ``|K x + f - x|`` relative to ``|f|`` (0 for a band without light).
     """
 
     def __init__(self, batch: BatchSolution, band: int, iterations: int, history: list,
                  order_power: list, seconds: float, acceleration: str = "none",
-                 fixed_up: float = 0.0):
+                 fixed_up: float = 0.0, converged: bool = True, residual: float = 0.0):
         self.batch = batch
+        self.converged = converged
+        self.residual = residual
         self.acceleration = acceleration
         self.fixed_up = fixed_up
         self.band = band
@@ -565,10 +573,35 @@ def solve_bands(problems: list, *, method: str, tolerance: float, max_iterations
                                            clip=True)
                 used += 1
     batch = BatchSolution(op, final, x)
+    converged, residual = _convergence(method, tolerance, f_norm, history, final, x,
+                                       diamond=op.codes is not None)
     seconds = (time.perf_counter() - t0) / nb
     fixed_up = (np.zeros(nb) if op.codes is None
                 else np.mean(np.any(op.codes != 0, axis=4), axis=(0, 1, 2, 3)))
     if acceleration == "auto" or method == "orders":
         acceleration = "none"
     return [BandSolution(batch, b, int(used[b]), history[b], order_power[b], seconds,
-                         acceleration, float(fixed_up[b])) for b in range(nb)]
+                         acceleration, float(fixed_up[b]), bool(converged[b]),
+                         float(residual[b])) for b in range(nb)]
+
+
+def _convergence(method: str, tolerance: float, f_norm: np.ndarray, history: list,
+                 final: np.ndarray, x: np.ndarray, *, diamond: bool):
+    """(bands,) bool and (bands,) float: whether each band met its stopping test, and the
+    measure that test compared with the tolerance, after the last sweep.
+
+    Krylov stops where ``|K x + f - x| <= 10 tolerance |f|``; orders where the estimated
+    remainder of the series falls below the tolerance (and, with the diamond fix-up, once the
+    last sweeps changed the solution by at most ``tolerance |f|``).
+    """
+    lit = f_norm > 0
+    safe = np.where(lit, f_norm, 1.0)
+    change = np.where(lit, difference_norms(final, x) / safe, 0.0)
+    if method == "krylov":
+        return ~lit | (change <= 10.0 * tolerance), change
+    last = np.array([h[-1] if h else 0.0 for h in history])
+    residual = np.where(lit, last, 0.0)
+    converged = ~lit | (residual < tolerance)
+    if diamond:
+        converged &= change <= tolerance
+    return converged, residual

@@ -11,6 +11,7 @@ from cordisviz.progress import ProgressBar
 from cordisviz.tables import format_balance
 from solver import vtkio
 from solver.memory import check_memory, memory_limit
+from solver.runfolder import check_output_folder
 
 
 def solve_and_save(
@@ -57,7 +58,10 @@ def solve_and_save(
     ------
     solver.SceneError
         When the solve would not fit in memory (before anything large is allocated).
+    solver.runfolder.RunFolderError
+        When no run can be written to ``output`` (checked before the solve).
     """
+    check_output_folder(output)
     limit = memory_limit()
     estimate = check_memory(scene, radiance=radiance, limit=limit)
     if not quiet:

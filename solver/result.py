@@ -337,13 +337,17 @@ class Result:
         return vtkio.save_result(self, outdir, radiance=radiance)
 
 
-def load(outdir: str | Path) -> Result:
+def load(outdir: str | Path, *, verify: bool = True) -> Result:
     """Read a saved run.
 
     Parameters
     ----------
     outdir : str or pathlib.Path
         Output folder written by :meth:`Result.save` (at least ``fields.vti``).
+    verify : bool
+        Check every file against the folder's ``manifest.json`` first and refuse a folder
+        that is incomplete or mixes files of two runs (False: read folders written before
+        manifests, unchecked).
 
     Returns
     -------
@@ -354,6 +358,7 @@ def load(outdir: str | Path) -> Result:
     Raises
     ------
     solver.vtkio.OutputFolderError
-        If the folder holds no ``fields.vti`` or a file is unreadable or lacks an array.
+        If the folder holds no ``fields.vti``, is incomplete or mixed (with ``verify``), or
+        a file is unreadable or lacks an array.
     """
-    return Result(**vtkio.read_run(outdir))
+    return Result(**vtkio.read_run(outdir, verify=verify))

@@ -27,10 +27,12 @@ units and meanings are those of :mod:`solver.fields`:
 ``balance.csv``, ``run.json``
     The energy balance per band and the run information with library versions.
 
-Every file of a run is staged (:class:`solver.vtkfile.Staging`) and renamed into place only when
-all are complete.  A ``.vtm`` file keeps its pieces in a folder with a unique suffix
-(``boundary_1a2b3c4d/``) that the renamed ``.vtm`` points to; older piece folders are removed
-once the new ``.vtm`` is in place.
+``manifest.json``
+    Written last: every file of the run with its size and SHA-256.
+
+A run is written whole into a staging folder and switched onto the output folder in one atomic
+step (:mod:`solver.runfolder`); :func:`read_run` refuses a folder its manifest does not
+describe.  A ``.vtm`` file keeps its pieces in the folder of its stem (``boundary/``).
 """
 
 from __future__ import annotations
@@ -47,9 +49,13 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from vtkmodules.vtkCommonDataModel import vtkCompositeDataSet, vtkMultiBlockDataSet
-from vtkmodules.vtkIOXML import vtkXMLMultiBlockDataReader
+from vtkmodules.vtkIOXML import (
+    vtkXMLImageDataWriter,
+    vtkXMLMultiBlockDataReader,
+    vtkXMLMultiBlockDataWriter,
+)
 
-from solver import vtkfile
+from solver import runfolder, vtkfile
 from solver.faces import FACES
 from solver.fields import (
     ANGULAR_FIELDS,
@@ -82,19 +88,22 @@ class OutputFolderError(FileNotFoundError):
 
 
 def save_result(result: Result, outdir: str | Path, *, radiance: bool | None = None) -> Path:
-    """Write a run to an output folder, every file atomically.
+    """Write a run to an output folder, all files or none.
+
+    The files are written into a staging folder beside ``outdir`` with a manifest written
+    last, and the staging folder replaces ``outdir`` in one atomic step
+    (:mod:`solver.runfolder`): a process killed at any instant leaves the previous run or the
+    new one, complete.  Files in ``outdir`` that are not run files (figures, notes) are kept.
 
     Parameters
     ----------
     result : Result
         The run to write.
     outdir : str or pathlib.Path
-        Output folder, created if missing.
+        Output folder: new, empty or holding an earlier run (which the new one replaces
+        whole, so no file of the earlier run stays).
     radiance : bool, optional
-        Write ``radiance.vti`` (default: when ``result.radiance`` is present).  Without it, a
-        ``radiance.vti`` left in the folder by an earlier run is removed so that the folder
-        describes one run only; the same holds for ``optics.vti`` and an empty
-        ``result.optics``.
+        Write ``radiance.vti`` (default: when ``result.radiance`` is present).
 
     Returns
     -------
@@ -106,9 +115,10 @@ def save_result(result: Result, outdir: str | Path, *, radiance: bool | None = N
     ValueError
         If radiance is asked for but the result holds none, two bands share a label, or an
         optics array is named ``optics_layout``.
+    solver.runfolder.RunFolderError
+        If ``outdir`` is an empty name, a file, a folder holding other files but no run, or
+        cannot be created (checked before anything is written).
     """
-    folder = Path(outdir)
-    folder.mkdir(parents=True, exist_ok=True)
     labels = [band_label(w) for w in result.wavelengths]
     if len(set(labels)) != len(labels):
         raise ValueError(f"wavelengths: bands must have distinct labels, got {labels}")
@@ -118,33 +128,30 @@ def save_result(result: Result, outdir: str | Path, *, radiance: bool | None = N
     if OPTICS_LAYOUT in result.optics:
         raise ValueError(f"optics: {OPTICS_LAYOUT!r} is a reserved name")
 
-    with vtkfile.Staging() as stage:
-        stage.vti(
-            folder / FIELDS_FILE,
-            vtkfile.fields_image(
-                spacing=result.spacing,
-                wavelengths=result.wavelengths,
-                banded={name: getattr(result, name) for name in BAND_FIELDS},
-                voxel={name: getattr(result, name) for name in VOXEL_FIELDS},
-                field_data=_field_data(result),
-            ),
-        )
-        stage.vtm(folder / BOUNDARY_FILE, _multiblock(_boundary_blocks(result), labels))
-        stage.vtm(folder / SURFACES_FILE, _multiblock(_surface_blocks(result), labels))
+    with runfolder.staged_folder(outdir) as stage:
+        vtkfile.write_xml(vtkXMLImageDataWriter(), vtkfile.fields_image(
+            spacing=result.spacing,
+            wavelengths=result.wavelengths,
+            banded={name: getattr(result, name) for name in BAND_FIELDS},
+            voxel={name: getattr(result, name) for name in VOXEL_FIELDS},
+            field_data=_field_data(result),
+        ), stage / FIELDS_FILE)
+        vtkfile.write_xml(vtkXMLMultiBlockDataWriter(),
+                          _multiblock(_boundary_blocks(result), labels), stage / BOUNDARY_FILE)
+        vtkfile.write_xml(vtkXMLMultiBlockDataWriter(),
+                          _multiblock(_surface_blocks(result), labels), stage / SURFACES_FILE)
         if write_radiance:
-            stage.vti(folder / RADIANCE_FILE, _radiance_image(result))
+            vtkfile.write_xml(vtkXMLImageDataWriter(), _radiance_image(result),
+                              stage / RADIANCE_FILE)
         if result.optics:
-            stage.vti(folder / OPTICS_FILE, _optics_image(result))
-        stage.text(folder / BALANCE_FILE, _balance_csv(result))
-        stage.text(folder / RUN_FILE, _run_json(result))
-    if not write_radiance:
-        (folder / RADIANCE_FILE).unlink(missing_ok=True)
-    if not result.optics:
-        (folder / OPTICS_FILE).unlink(missing_ok=True)
-    return folder
+            vtkfile.write_xml(vtkXMLImageDataWriter(), _optics_image(result),
+                              stage / OPTICS_FILE)
+        (stage / BALANCE_FILE).write_text(_balance_csv(result))
+        (stage / RUN_FILE).write_text(_run_json(result))
+    return Path(outdir)
 
 
-def read_run(outdir: str | Path) -> dict[str, Any]:
+def read_run(outdir: str | Path, *, verify: bool = True) -> dict[str, Any]:
     """Read a run written by :func:`save_result`, as the fields of a Result
     (:func:`solver.load` makes the Result).
 
@@ -152,6 +159,10 @@ def read_run(outdir: str | Path) -> dict[str, Any]:
     ----------
     outdir : str or pathlib.Path
         Output folder holding at least ``fields.vti``.
+    verify : bool
+        Check the folder against its manifest first (:func:`solver.runfolder.verify`):
+        refuse a folder with files missing, changed, or left by another run.  False reads
+        folders written before the manifest existed.
 
     Returns
     -------
@@ -162,12 +173,22 @@ def read_run(outdir: str | Path) -> dict[str, Any]:
     Raises
     ------
     OutputFolderError
-        If the folder holds no ``fields.vti`` or a file is unreadable or lacks an expected
-        array.
+        If the folder holds no ``fields.vti``, is incomplete or mixes two runs (with
+        ``verify``), or a file is unreadable or lacks an expected array.
     """
     folder = Path(outdir)
-    if not (folder / FIELDS_FILE).is_file():
+    if not (folder / FIELDS_FILE).is_file() and not (folder / runfolder.MANIFEST_FILE).is_file():
+        try:
+            runfolder.verify(folder)
+        except runfolder.RunFolderError as err:
+            if "moved aside" in str(err):
+                raise OutputFolderError(str(err)) from None
         raise OutputFolderError(f"not a CORDIS output folder: {folder} (no {FIELDS_FILE})")
+    if verify:
+        try:
+            runfolder.verify(folder)
+        except runfolder.RunFolderError as err:
+            raise OutputFolderError(str(err)) from None
     try:
         return _read(folder)
     except vtkfile.VTKFileError as err:

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import csv
 import json
-import re
 
 import numpy as np
 import pytest
@@ -150,22 +149,19 @@ def test_run_json_holds_info_versions_and_bands(tmp_path, synthetic_result):
     assert run["wavelength_nm"] == [440.0, 550.0, 612.5]
 
 
-def final_listing(folder) -> set[str]:
-    """Names in an output folder with the piece-folder suffixes masked."""
-    return {re.sub(r"_[0-9a-f]{8}$", "_*", p.name) for p in folder.iterdir()}
+RUN_FILES = {"fields.vti", "boundary.vtm", "boundary", "surfaces.vtm", "surfaces",
+             "radiance.vti", "balance.csv", "run.json", "manifest.json"}
 
 
 def test_no_temporary_files_remain_after_repeated_saves(tmp_path, synthetic_result):
-    vtkio.save_result(synthetic_result(seed=1), tmp_path)
-    (tmp_path / ".fields.vti.0badc0de.tmp").write_bytes(b"left by a killed run")
-    (tmp_path / "boundary_0badc0de").mkdir()
-    vtkio.save_result(synthetic_result(seed=2), tmp_path)
-    names = [p.name for p in tmp_path.iterdir()]
-    assert final_listing(tmp_path) == {
-        "fields.vti", "boundary.vtm", "boundary_*", "surfaces.vtm", "surfaces_*",
-        "radiance.vti", "balance.csv", "run.json",
-    }  # fmt: skip
-    assert len(names) == 8
+    out = tmp_path / "run"
+    vtkio.save_result(synthetic_result(seed=1), out)
+    (out / ".fields.vti.0badc0de.tmp").write_bytes(b"left by a killed run of an older version")
+    (out / "boundary_0badc0de").mkdir()
+    (tmp_path / ".run.staging-0badc0de").mkdir()
+    vtkio.save_result(synthetic_result(seed=2), out)
+    assert {p.name for p in out.iterdir()} == RUN_FILES
+    assert [p.name for p in tmp_path.iterdir()] == ["run"]
 
 
 def failing_writer(monkeypatch, target: str) -> None:
@@ -186,23 +182,37 @@ def test_a_failed_write_keeps_the_previous_run_intact(
     tmp_path, monkeypatch, target, synthetic_result
 ):
     before = synthetic_result(seed=1)
-    vtkio.save_result(before, tmp_path)
-    listing = final_listing(tmp_path)
+    vtkio.save_result(before, tmp_path / "run")
+    listing = {p.name: p.read_bytes() for p in (tmp_path / "run").iterdir() if p.is_file()}
     failing_writer(monkeypatch, target)
     with pytest.raises(RuntimeError, match="killed"):
-        vtkio.save_result(synthetic_result(seed=2), tmp_path)
-    assert final_listing(tmp_path) == listing
+        vtkio.save_result(synthetic_result(seed=2), tmp_path / "run")
+    assert {p.name: p.read_bytes() for p in (tmp_path / "run").iterdir()
+            if p.is_file()} == listing
+    assert [p.name for p in tmp_path.iterdir()] == ["run"]
     monkeypatch.undo()
-    assert_same_result(solver.load(tmp_path), before)
+    assert_same_result(solver.load(tmp_path / "run"), before)
 
 
-def test_a_failed_first_write_leaves_no_file_under_a_final_name(
-    tmp_path, monkeypatch, synthetic_result
-):
+def test_a_failed_first_write_leaves_no_folder(tmp_path, monkeypatch, synthetic_result):
     failing_writer(monkeypatch, "fields")
     with pytest.raises(RuntimeError, match="killed"):
         vtkio.save_result(synthetic_result(), tmp_path / "out")
-    assert list((tmp_path / "out").iterdir()) == []
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_files_of_the_user_in_a_run_folder_are_kept(tmp_path, synthetic_result):
+    out = tmp_path / "run"
+    vtkio.save_result(synthetic_result(seed=1), out)
+    (out / "spectrum.png").write_bytes(b"a figure")
+    (out / "notes").mkdir()
+    (out / "notes" / "a.txt").write_text("kept")
+    after = synthetic_result(seed=2, radiance=False)
+    vtkio.save_result(after, out)
+    assert (out / "spectrum.png").read_bytes() == b"a figure"
+    assert (out / "notes" / "a.txt").read_text() == "kept"
+    assert not (out / "radiance.vti").exists()
+    assert_same_result(solver.load(out), after)
 
 
 def test_load_names_a_folder_that_is_not_an_output_folder(tmp_path):
@@ -249,11 +259,11 @@ def test_a_run_without_optics_loads_an_empty_dict_and_drops_an_older_file(
 ):
     result = synthetic_result(radiance=False)
     result.optics = {"albedo": np.ones(result.shape)}
-    vtkio.save_result(result, tmp_path)
+    vtkio.save_result(result, tmp_path / "run")
     result.optics = {}
-    vtkio.save_result(result, tmp_path)
-    assert not (tmp_path / "optics.vti").exists()
-    assert solver.load(tmp_path).optics == {}
+    vtkio.save_result(result, tmp_path / "run")
+    assert not (tmp_path / "run" / "optics.vti").exists()
+    assert solver.load(tmp_path / "run").optics == {}
 
 
 def test_optics_layout_is_a_reserved_name(tmp_path, synthetic_result):
@@ -285,5 +295,7 @@ def test_write_fields_and_read_cell_array_agree(tmp_path):
 
 def test_an_unreadable_fields_file_is_an_output_folder_error(tmp_path):
     (tmp_path / "fields.vti").write_text("not VTK")
-    with pytest.raises(vtkio.OutputFolderError):
+    with pytest.raises(vtkio.OutputFolderError, match="no manifest.json"):
         solver.load(tmp_path)
+    with pytest.raises(vtkio.OutputFolderError, match="fields.vti"):
+        solver.load(tmp_path, verify=False)

@@ -434,7 +434,10 @@ def _message(err: BaseException) -> str:
     """The text of a user error; OS errors name the file they concern."""
     if isinstance(err, OSError) and err.filename is not None and err.strerror:
         return f"{err.filename}: {err.strerror}"
-    return str(err)
+    if isinstance(err, MemoryError) and not str(err):
+        return ("out of memory: an allocation failed although the memory estimate allowed "
+                "it; use a smaller grid.shape, quadrature.directions or fewer bands")
+    return str(err) or type(err).__name__
 
 
 if __name__ == "__main__":

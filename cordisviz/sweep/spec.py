@@ -5,7 +5,6 @@ from __future__ import annotations
 import hashlib
 import itertools
 import json
-import tomllib
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -13,6 +12,7 @@ from typing import Any
 
 from cordisviz.sweep.table import describe
 from solver import Scene, SceneError
+from solver.scene.reading import read_toml
 
 SWEEP_FILE_KEYS = ("title", "scene", "output", "parameters", "options")
 OPTION_KEYS = ("mode", "workers", "save_radiance", "scheduler")
@@ -201,13 +201,9 @@ def variants(sweep: Sweep) -> list[Variant]:
 
 def _read_toml(path: Path) -> dict:
     try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as err:
-        raise SweepError(f"{path}: cannot read the sweep file ({err.strerror})") from None
-    try:
-        return tomllib.loads(text)
-    except tomllib.TOMLDecodeError as err:
-        raise SweepError(f"{path}: TOML syntax error: {err}") from None
+        return read_toml(path, what="sweep file")
+    except SceneError as err:
+        raise SweepError(str(err)) from None
 
 
 def _failer(path: Path) -> Callable[[str, str], None]:

@@ -10,6 +10,9 @@ import numpy as np
 from solver.bands import BandGrid, make_band_grid
 from solver.scene.keys import SceneError, Section, Table, keyed, number, number_list
 
+#: Most bands a spectrum may have.
+MAX_BANDS = 1000
+
 
 @dataclass(frozen=True, eq=False)
 class Bands(Section, BandGrid):
@@ -71,6 +74,9 @@ class Bands(Section, BandGrid):
                     f"{key}.{named[0]}: give either wavelengths or start/stop/step, not both"
                 )
             centres = number_list(given["wavelengths"], f"{key}.wavelengths")
+            if len(centres) > MAX_BANDS:
+                raise SceneError(f"{key}.wavelengths: at most {MAX_BANDS} bands, got "
+                                 f"{len(centres)}")
             if given["widths"] is not None and given["width"] is not None:
                 raise SceneError(f"{key}.width: give either width or widths, not both")
             widths = None
@@ -91,6 +97,12 @@ class Bands(Section, BandGrid):
             values = {n: None if v is None else number(v, f"{key}.{n}") for n, v in stepped.items()}
             for name, value in values.items():
                 object.__setattr__(self, name, value)
+            if None not in values.values() and values["step"] > 0:
+                count = (values["stop"] - values["start"]) / values["step"] + 1
+                if count > MAX_BANDS:
+                    raise SceneError(f"{key}.step: at most {MAX_BANDS} bands, got about "
+                                     f"{count:.3g} from start {values['start']:g} to stop "
+                                     f"{values['stop']:g} by step {values['step']:g}")
             with keyed(key):
                 grid = make_band_grid(**values)
         object.__setattr__(self, "_given_widths", given["widths"] is not None)

@@ -19,6 +19,9 @@ import numpy as np
 
 from solver.scene.keys import MISSING, SceneError, Section, Table, counts, number, point, vector
 
+#: Most pixels along one side of an image.
+MAX_PIXELS = 16384
+
 
 @dataclass(frozen=True, eq=False)
 class Camera(Section):
@@ -60,7 +63,8 @@ class Camera(Section):
                 f"{key}.up: must not be parallel to the view direction, got {point(up)}"
             )
         fov = number(self.fov, f"{key}.fov", above=0.0, below=180.0)
-        resolution = counts(self.resolution, f"{key}.resolution", 2, "positive integers")
+        resolution = counts(self.resolution, f"{key}.resolution", 2, "positive integers",
+                            maximum=MAX_PIXELS)
         for name, value in (("position", position), ("look_at", look_at), ("up", up),
                             ("fov", fov), ("resolution", resolution)):
             object.__setattr__(self, name, value)

@@ -10,6 +10,13 @@ import numpy as np
 from solver.bands import is_number
 from solver.scene.keys import SceneError, Section, Table, counts, show
 
+#: Most voxels along one axis, and in all.
+MAX_AXIS = 65536
+MAX_CELLS = 1024**3
+#: Shortest and longest box edge [m].
+MIN_SIZE = 1e-6
+MAX_SIZE = 1e6
+
 
 @dataclass(frozen=True, eq=False)
 class Grid(Section):
@@ -45,7 +52,11 @@ class Grid(Section):
     key: str = field(default="grid", repr=False, kw_only=True)
 
     def __post_init__(self) -> None:
-        shape = counts(self.shape, f"{self.key}.shape", 3, "positive integers")
+        shape = counts(self.shape, f"{self.key}.shape", 3, "positive integers",
+                       maximum=MAX_AXIS)
+        if int(np.prod(shape, dtype=object)) > MAX_CELLS:
+            raise SceneError(f"{self.key}.shape: at most {MAX_CELLS} voxels (1024^3), got "
+                             f"{list(shape)} ({int(np.prod(shape, dtype=object))} voxels)")
         size = self.size
         if (
             not isinstance(size, list | tuple | np.ndarray)
@@ -53,6 +64,10 @@ class Grid(Section):
             or not all(is_number(s) and np.isfinite(s) and s > 0 for s in size)
         ):
             raise SceneError(f"{self.key}.size: must be 3 positive lengths in m, got {show(size)}")
+        for i, s in enumerate(size):
+            if not MIN_SIZE <= s <= MAX_SIZE:
+                raise SceneError(f"{self.key}.size[{i}]: must be between {MIN_SIZE:g} and "
+                                 f"{MAX_SIZE:g} m, got {s!r}")
         object.__setattr__(self, "shape", shape)
         object.__setattr__(self, "size", tuple(float(s) for s in size))
 

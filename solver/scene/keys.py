@@ -170,6 +170,12 @@ class Table:
         return number(self.get(name, default), self.key(name), **bounds)
 
 
+#: Largest magnitude of any number in a scene: far beyond every physical value a scene holds
+#: (powers [W], coefficients [m^-1], lengths [m], wavelengths [nm]) and far enough from the
+#: float range that products and sums of them stay finite.
+LARGEST = 1e9
+
+
 def is_integer(value: Any) -> bool:
     """True for integers, False for booleans and everything else."""
     return isinstance(value, int | np.integer) and not isinstance(value, bool)
@@ -188,6 +194,7 @@ def number(
     if not is_number(value) or not np.isfinite(value):
         raise SceneError(f"{key}: must be a finite number, got {value!r}")
     value = float(value)
+    _within_largest(value, key)
     if minimum is not None and value < minimum:
         raise SceneError(f"{key}: must be >= {minimum:g}, got {value!r}")
     if maximum is not None and value > maximum:
@@ -199,11 +206,18 @@ def number(
     return value
 
 
-def integer(value: Any, key: str, *, minimum: int) -> int:
-    """An integer >= ``minimum``."""
+def integer(value: Any, key: str, *, minimum: int, maximum: int | None = None) -> int:
+    """An integer >= ``minimum`` (and <= ``maximum``)."""
     if not is_integer(value) or value < minimum:
         raise SceneError(f"{key}: must be an integer >= {minimum}, got {value!r}")
+    if maximum is not None and value > maximum:
+        raise SceneError(f"{key}: must be at most {maximum}, got {value!r}")
     return int(value)
+
+
+def _within_largest(value: float, key: str) -> None:
+    if abs(value) > LARGEST:
+        raise SceneError(f"{key}: must be between -{LARGEST:g} and {LARGEST:g}, got {value!r}")
 
 
 def flag(value: Any, key: str) -> bool:
@@ -239,14 +253,19 @@ def vector(value: Any, key: str) -> np.ndarray:
     return out
 
 
-def counts(value: Any, key: str, n: int, what: str) -> tuple[int, ...]:
-    """``n`` positive integers (``what`` describes them in the message)."""
+def counts(value: Any, key: str, n: int, what: str,
+           maximum: int | None = None) -> tuple[int, ...]:
+    """``n`` positive integers, each at most ``maximum`` (``what`` describes them in the
+    message)."""
     if (
         not isinstance(value, list | tuple | np.ndarray)
         or len(value) != n
         or not all(is_integer(v) and v > 0 for v in value)
     ):
         raise SceneError(f"{key}: must be {n} {what}, got {show(value)}")
+    for i, v in enumerate(value):
+        if maximum is not None and v > maximum:
+            raise SceneError(f"{key}[{i}]: must be at most {maximum}, got {v!r}")
     return tuple(int(v) for v in value)
 
 
@@ -269,7 +288,15 @@ def file_path(value: Any, key: str, folder: Path | None) -> Path:
     if not isinstance(value, str | Path):
         raise SceneError(f"{key}: must be a file path, got {value!r}")
     path = Path(value).expanduser()
-    path = (path if path.is_absolute() else (folder or Path.cwd()) / path).resolve()
+    try:
+        path = (path if path.is_absolute() else (folder or Path.cwd()) / path).resolve()
+    except (RuntimeError, OSError) as err:
+        raise SceneError(f'{key}: cannot follow the path "{value}" ({err})') from None
+    if path.is_dir():
+        raise SceneError(f'{key}: "{value}" is a folder, not a file ({path})')
+    if path.exists() and not path.is_file():
+        raise SceneError(f'{key}: "{value}" is not a regular file (a device, FIFO or socket: '
+                         f'{path})')
     if not path.is_file():
         raise SceneError(f'{key}: file "{value}" not found (looked for {path})')
     return path
@@ -387,6 +414,7 @@ def per_band(
 def _bounded(v: float, key: str, minimum: float | None, maximum: float | None) -> None:
     if not np.isfinite(v):
         raise SceneError(f"{key}: must be finite, got {v!r}")
+    _within_largest(v, key)
     if minimum is not None and v < minimum:
         raise SceneError(f"{key}: must be >= {minimum:g}, got {v!r}")
     if maximum is not None and v > maximum:

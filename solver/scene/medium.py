@@ -46,6 +46,7 @@ from solver.scene.keys import (
     per_band_value,
 )
 from solver.scene.phase import Isotropic, Petzold, PhaseSpec, phase_from_table
+from solver.scene.reading import FIELD_BYTES, regular_file
 from solver.vtkfile import VTKFileError, read_cell_array
 
 if TYPE_CHECKING:
@@ -366,10 +367,11 @@ def _load_field(value: Any, key: str, base_dir: str | Path | None,
         field_ = _field(value, "given", key)
         return field_, field_.tolist(), "given"
     path = file_path(value, key, None if base_dir is None else Path(base_dir))
+    regular_file(path, what="field file", limit=FIELD_BYTES, key=key)
     if path.suffix == ".npy":
         try:
             data = np.load(path, allow_pickle=False)
-        except (OSError, ValueError) as err:
+        except (OSError, ValueError, EOFError) as err:
             raise SceneError(f'{key}: cannot read "{value}" ({err})') from None
     elif path.suffix == ".vti":
         try:
@@ -385,9 +387,12 @@ def _field(value: Any, label: str, key: str) -> np.ndarray:
     """A read-only voxel field, 3D, finite and >= 0 (chlorophyll in [mg m^-3], absorption and
     scattering in [m^-1])."""
     try:
-        data = np.array(value, dtype=float)
+        given = np.asarray(value)
+        if given.dtype.kind not in "iuf" and given.dtype != object:
+            raise TypeError(given.dtype)
+        data = np.array(given, dtype=float)
     except (TypeError, ValueError):
-        raise SceneError(f"{key}: field {label} is not an array of numbers") from None
+        raise SceneError(f"{key}: field {label} is not an array of real numbers") from None
     if data.ndim != 3:
         raise SceneError(f"{key}: field {label} has shape {data.shape}, the grid is 3D")
     bad = ~np.isfinite(data) | (data < 0)

@@ -49,6 +49,14 @@ AUTO_DIRECTIONS = {
 }
 
 
+#: Limits of the counts of ``[quadrature]`` and ``[solver]`` (README, table of keys).
+MAX_DIRECTIONS = 5810
+MAX_ITERATIONS = 1_000_000
+#: Rays a point source may ask for; the cast is also capped at 64 x 64 rays per face pixel.
+MAX_RAYS = 100_000_000
+MAX_BEAM_RAYS_PER_PIXEL = 64
+
+
 @dataclass(frozen=True, eq=False)
 class Quadrature(Section):
     """Direction set.
@@ -86,7 +94,8 @@ class Quadrature(Section):
         key = self.key
         kind = choice(self.type, f"{key}.type", tuple(DIRECTION_SIZES))
         if self.directions != "auto":
-            directions = integer(self.directions, f"{key}.directions", minimum=1)
+            directions = integer(self.directions, f"{key}.directions", minimum=1,
+                                 maximum=MAX_DIRECTIONS)
             if directions not in DIRECTION_SIZES[kind]:
                 raise SceneError(
                     f"{key}.directions: {kind} offers {sorted(DIRECTION_SIZES[kind])} or "
@@ -188,10 +197,12 @@ class SolverOptions(Section):
         choice(self.method, f"{key}.method", ("orders", "krylov"))
         checked = {
             "tolerance": number(self.tolerance, f"{key}.tolerance", above=0.0, below=1.0),
-            "max_iterations": integer(self.max_iterations, f"{key}.max_iterations", minimum=1),
-            "rays": integer(self.rays, f"{key}.rays", minimum=0),
+            "max_iterations": integer(self.max_iterations, f"{key}.max_iterations", minimum=1,
+                                      maximum=MAX_ITERATIONS),
+            "rays": integer(self.rays, f"{key}.rays", minimum=0, maximum=MAX_RAYS),
             "beam_rays_per_pixel": integer(self.beam_rays_per_pixel,
-                                           f"{key}.beam_rays_per_pixel", minimum=1),
+                                           f"{key}.beam_rays_per_pixel", minimum=1,
+                                           maximum=MAX_BEAM_RAYS_PER_PIXEL),
         }
         choice(self.scheme, f"{key}.scheme", ("diamond", "exponential", "step"))
         choice(self.precision, f"{key}.precision", ("single", "double"))

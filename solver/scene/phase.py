@@ -36,6 +36,7 @@ from solver.scene.keys import (
     number_list,
     type_of,
 )
+from solver.scene.reading import TABLE_BYTES, read_text
 
 
 def _default(kind: str, name: str) -> Any:
@@ -165,6 +166,8 @@ class Tabulated(PhaseSpec):
         if self.file is not None:
             folder = None if self.base_dir is None else Path(self.base_dir)
             path = file_path(self.file, f"{self.key}.file", folder)
+            # the optics read the table when the phase function is built: check it is text
+            read_text(path, what="phase table", limit=TABLE_BYTES, key=f"{self.key}.file")
             object.__setattr__(self, "file", str(path))
         for name in ("angles", "values"):
             value = getattr(self, name)

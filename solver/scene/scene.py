@@ -21,8 +21,6 @@ solver.scene.keys.SceneError: medium.absorbtion: unknown key (did you mean "abso
 
 from __future__ import annotations
 
-import re
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -38,6 +36,7 @@ from solver.scene.keys import SceneError, Table, did_you_mean, plain, set_path
 from solver.scene.medium import Medium, medium_from_table
 from solver.scene.objects import Box
 from solver.scene.options import Fluorescence, Quadrature, SolverOptions
+from solver.scene.reading import read_toml, resolved
 from solver.scene.sources import PointSource, Source, source_from_table
 
 #: Top-level keys of a scene, in the order :meth:`Scene.to_dict` writes them.
@@ -149,26 +148,12 @@ class Scene:
         Raises
         ------
         SceneError
-            When the file is missing, is not valid TOML (file and line in the message) or
-            describes an invalid scene.
+            When the file is missing, not a regular file, larger than 16 MiB, not UTF-8 (byte
+            offset in the message), not valid TOML (file and line), nested more than 32 deep
+            (:mod:`solver.scene.reading`) or describes an invalid scene.
         """
-        path = Path(path).expanduser().resolve()
-        try:
-            text = path.read_text(encoding="utf-8")
-        except OSError as err:
-            raise SceneError(f"{path}: cannot read the scene file ({err.strerror})") from None
-        try:
-            data = tomllib.loads(text)
-        except tomllib.TOMLDecodeError as err:
-            message = str(err)
-            where = re.search(r"\(at line (\d+), column (\d+)\)$", message)
-            if where:
-                what = message[: where.start()].strip()
-                raise SceneError(
-                    f"{path}:{where.group(1)}: TOML syntax error at line {where.group(1)}, "
-                    f"column {where.group(2)}: {what}"
-                ) from None
-            raise SceneError(f"{path}: TOML syntax error: {message}") from None
+        path = resolved(path, what="scene file")
+        data = read_toml(path, what="scene file")
         return cls.from_dict(data, base_dir=path.parent)
 
     @classmethod

@@ -116,6 +116,9 @@ class PointSource(Source):
             else:
                 shape = per_band_value(shape, f"{key}.spectrum", minimum=0.0)
         else:
+            if not isinstance(self.power, list | tuple | np.ndarray):
+                raise SceneError(f"{key}.power: must be a number [W] or a list of one per "
+                                 f"band, got {show(self.power)}")
             if self.spectrum is not None:
                 raise SceneError(
                     f"{key}.spectrum: not allowed when power is given per band, got "

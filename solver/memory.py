@@ -44,6 +44,8 @@ RUNTIME_BYTES = 32 * 2**20
 OPTICS_FIELDS = {"custom": 2, "pure_water": 2, "case1": 7}
 #: Phase components of each medium model.
 PHASE_COMPONENTS = {"custom": 1, "pure_water": 1, "case1": 2}
+#: Reals per N^2 the discretisation of one phase function holds at its peak (N directions).
+PHASE_BUILD_REALS = 12
 #: Threads of the ray casting's private tallies (at least two, as the casting allocates them).
 RAY_THREADS_MIN = 2
 #: A limit above this is no limit (cgroup v1 writes "no limit" as the largest page multiple).
@@ -320,7 +322,12 @@ def _sizes(scene: Scene, radiance: bool, available: int) -> _Sizes:
     q, opts = scene.solve_quadrature(), scene.solver
     dirset = make_directions(q.type, q.directions)
     model = scene.medium.model
-    geometry = build_geometry(scene)
+    cells = int(np.prod(scene.grid.shape))
+    # the voxel materials tell the object pairs; a grid whose int32 materials alone take a
+    # quarter of the headroom cannot fit anyway (its fields are at least 40 bytes a voxel),
+    # so it is estimated without objects rather than built to be refused
+    material = (build_geometry(scene).material if 16 * cells <= available
+                else np.zeros((1, 1, 1), dtype=np.int32))
     points = tuple(np.asarray(s.position, dtype=float) for s in scene.sources
                    if isinstance(s, PointSource))
     absorbers = getattr(scene.medium, "absorbers", {}) or {}
@@ -335,8 +342,8 @@ def _sizes(scene: Scene, radiance: bool, available: int) -> _Sizes:
         optics_fields=OPTICS_FIELDS.get(model, 7) + len(absorbers),
         components=PHASE_COMPONENTS.get(model, 2),
         processes=len(scene.fluorescence.processes),
-        object_pairs=_object_pairs(geometry.material),
-        objects=int(np.count_nonzero(geometry.material)),
+        object_pairs=_object_pairs(material),
+        objects=int(np.count_nonzero(material)),
         points=points,
         beams=len(scene.sources) - len(points),
         beam_rays_per_pixel=opts.beam_rays_per_pixel,
@@ -399,9 +406,13 @@ def _estimate(s: _Sizes) -> MemoryEstimate:
                                              s.precision, available=s.available)
     radiance = REAL * 2 * nb * n * cells if s.radiance else 0
     result = REAL * ((1 + s.components) * band_cells + 2 * cells)
+    # discrete phase matrices (N, N): one per component and the isotropic one kept, and
+    # about 11.3 N^2 reals while one is built (measured with tracemalloc at 590 and 1202
+    # directions): 0.3 GiB per matrix at 5810 directions
+    phase = REAL * n * n * (PHASE_BUILD_REALS + s.components + 1)
     parts = {"fields": fields, "uncollided": uncollided, "rays": rays,
-             "first_scattering": first, "radiance": radiance, "result": result,
-             "runtime": RUNTIME_BYTES}
+             "first_scattering": first, "phase_matrices": phase, "radiance": radiance,
+             "result": result, "runtime": RUNTIME_BYTES}
     restart = s.restart
     if s.method == "krylov":
         # a smaller basis where the full one would not fit beside everything else

@@ -94,6 +94,7 @@ SIZES = (
     ("grid.shape", [1000, 1000, 1000]), ("grid.shape", [100, 100, 100]),
     ("grid.shape", [100000, 100000, 100000]), ("grid.shape", [2**40, 1, 1]),
     ("grid.shape", [300, 300, 300]), ("solver.rays", 10**12), ("solver.rays", 10**9),
+    ("grid.shape", [64, 64, 64]),
     ("solver.beam_rays_per_pixel", 10**9), ("solver.beam_rays_per_pixel", 100000),
     ("quadrature.directions", 5810), ("quadrature.directions", 10**6),
     ("solver.max_iterations", 10**12), ("camera.resolution", [100000, 100000]),
@@ -217,8 +218,10 @@ def make_case(kind: str, seed: int, folder: Path) -> Case:
         mutated = rng.choice(_leaves(data))
         value = rng.choice(WRONG_TYPES)
         original = _get(data, mutated)
-        if mutated == "title" or (isinstance(original, str) and isinstance(value, str)):
-            value = rng.choice([1.5, [1.0], {"a": 1}])
+        if mutated == "title" or isinstance(value, type(original)) or (
+                isinstance(original, int | float) and isinstance(value, int | float)):
+            value = rng.choice([[1.0], {"a": 1}, [1, "x"]] if isinstance(original, str)
+                               else ["abc", [1, "x"], {"a": 1}])
         _set(data, mutated, value)
     elif kind == "number":
         numeric = [p for p in _leaves(data) if isinstance(_get(data, p), int | float)
@@ -277,6 +280,9 @@ def make_case(kind: str, seed: int, folder: Path) -> Case:
             data["medium"] = {"model": "custom", "absorption": 0.5, "scattering": 1.0}
         else:
             _set(data, mutated, value)
+        if mutated == "grid.shape" and value in ([100, 100, 100], [300, 300, 300]):
+            # the user's failures: 100^3 x 302 grew to 10.4 GB, 300^3 cast rays for minutes
+            data["quadrature"]["directions"] = 302
         must = mutated not in ("grid.shape", "quadrature.directions", "spectrum.wavelengths") \
             or value in ([100000, 100000, 100000], [2**40, 1, 1], 10**6)
     if kind in ("file", "encoding"):
@@ -378,8 +384,9 @@ def _file_case(kind, rng, data, folder, label, base_index) -> Case:
 # -- outcomes -------------------------------------------------------------------------------
 
 #: A message that names a key path (``source[0].power: ...``) or a file (``/tmp/a.toml: ...``).
-NAMED = re.compile(r"cordis: error: (?:[A-Za-z_][\w\-+]*(?:\[\d+\])*(?:\.[\w\-+\"]+(?:\[\d+\])*)*"
-                   r"|/\S*|argument \S+)[: ]")
+NAMED = re.compile(r"cordis: error: (?:"
+                   r"[A-Za-z_][\w\-+]*(?:\[\d+\])*(?:\.[\w\-+\"]+(?:\[\d+\])*)+[: ]"
+                   r"|[A-Za-z_][\w\-+]*(?:\[\d+\])*:|/\S*:|argument \S+:)")
 
 
 def outcome(case: Case, status: int | None, stderr: str, peak: int | None) -> str:

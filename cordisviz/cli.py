@@ -140,6 +140,14 @@ def _add_run(verbs) -> None:
              "the discretisation error of the face totals and absorbed powers (balance.csv "
              "error_* columns, run.json error_estimate)")
     run.add_argument(
+        "--checkpoint", type=_folder_name, metavar="DIR",
+        help="folder for per-band checkpoints of a multi-band solve (default: .OUT.checkpoint "
+             "beside the output folder; removed once the run is saved)")
+    run.add_argument(
+        "--resume", action="store_true",
+        help="continue an interrupted run from its checkpoint: the finished bands are read "
+             "back, the others solved (the same result as an uninterrupted run)")
+    run.add_argument(
         "--allow-unconverged", action="store_true",
         help="exit 0 even when some bands ran out of sweeps before meeting the tolerance "
              "(the run is saved either way; without this flag such a run exits with 3)")
@@ -149,10 +157,15 @@ def _add_run(verbs) -> None:
 def _run(args: argparse.Namespace) -> int:
     scene = solver.Scene.from_toml(args.scene)
     output = args.output or Path("out") / args.scene.stem
+    checkpoint = args.checkpoint or output.parent / f".{output.name}.checkpoint"
     with _warnings_as_notes():
         result = solve_and_save(scene, output, radiance=args.save_radiance,
                                 label=f"solving {args.scene.name}", quiet=args.quiet,
-                                report=True, error_estimate=args.error_estimate)
+                                report=True, error_estimate=args.error_estimate,
+                                checkpoint=checkpoint, resume=args.resume)
+    if args.resume and not args.quiet:
+        print(f"resumed: {result.info.get('resumed_bands', 0)} of {result.nbands} bands read "
+              f"back from {checkpoint}", file=sys.stderr)
     if not result.info.get("converged", True) and not args.allow_unconverged:
         print(f"cordis: not converged: {format_convergence(result)}; the run is saved in "
               f"{output} (--allow-unconverged exits 0)", file=sys.stderr)

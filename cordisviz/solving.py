@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import shutil
 import sys
 from pathlib import Path
 from typing import TextIO
@@ -25,6 +26,8 @@ def solve_and_save(
     report: bool = False,
     stream: TextIO | None = None,
     error_estimate: bool = False,
+    checkpoint: str | Path | None = None,
+    resume: bool = False,
 ) -> solver.Result:
     """Solve a scene with a progress bar and save the result to a run folder at once.
 
@@ -48,6 +51,11 @@ def solve_and_save(
     error_estimate : bool
         Also estimate the discretisation errors (``solver.solve(..., error_estimate=True)``);
         the balance table then shows them.
+    checkpoint : str or pathlib.Path, optional
+        Folder for the per-batch checkpoints of a multi-band solve (``solver.solve``);
+        removed once the run is saved.
+    resume : bool
+        Continue the interrupted solve whose checkpoint is in ``checkpoint``.
 
     Returns
     -------
@@ -69,9 +77,12 @@ def solve_and_save(
               f"({limit.source})", file=sys.stderr)
     with ProgressBar(label, enabled=not quiet) as progress:
         result = solver.solve(scene, radiance=radiance, progress=progress,
-                              error_estimate=error_estimate)
+                              error_estimate=error_estimate, checkpoint=checkpoint,
+                              resume=resume)
     result.info.update(info or {})
     result.save(output)
+    if checkpoint is not None:
+        shutil.rmtree(checkpoint, ignore_errors=True)
     if report:
         stream = sys.stdout if stream is None else stream
         if not quiet:

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 from threadpoolctl import threadpool_limits
 
+from solver.checkpoint import Checkpoints, Resumed
 from solver.error import estimate_errors
 from solver.grid import snapped_objects
 from solver.losses import check_losses
@@ -55,7 +56,7 @@ class ConvergenceWarning(UserWarning):
 
 
 def solve(scene: Scene, *, radiance: bool = False, progress=None,
-          error_estimate: bool = False) -> Result:
+          error_estimate: bool = False, checkpoint=None, resume: bool = False) -> Result:
     """Solve a scene.
 
     Parameters
@@ -71,6 +72,13 @@ def solve(scene: Scene, *, radiance: bool = False, progress=None,
         and estimate the discretisation error of the face totals and absorbed powers from the
         differences (:mod:`solver.error`): balance columns ``error_<quantity>`` [W] and
         ``info["error_estimate"]``.
+    checkpoint : str or pathlib.Path, optional
+        Folder for per-batch checkpoints of a multi-band solve (:mod:`solver.checkpoint`):
+        after every batch of bands its tallies and the state the later bands start from.
+    resume : bool
+        Continue from the checkpoint in ``checkpoint`` (when it holds one of this scene): the
+        finished bands are read back, the others solved, and the result is the one an
+        uninterrupted solve gives (bit for bit on the same machine and thread count).
 
     Returns
     -------
@@ -87,7 +95,8 @@ def solve(scene: Scene, *, radiance: bool = False, progress=None,
     # The sweeps run on numba's threads; BLAS threads on top of them only contend (the
     # scattering source asks for its own, between sweeps).
     with threadpool_limits(limits=1, user_api="blas"), _base_pages():
-        result = _march(scene, radiance=radiance, progress=progress)
+        result = _march(scene, radiance=radiance, progress=progress, checkpoint=checkpoint,
+                        resume=resume)
         if error_estimate:
             if progress is not None:
                 progress(result.nbands, result.nbands, "error estimate: coarser solves")
@@ -217,7 +226,8 @@ def _band_record(sol: BandSolution, wavelength: float) -> dict:
             "acceleration": sol.acceleration, "fixed_up": sol.fixed_up}
 
 
-def _march(scene: Scene, *, radiance: bool, progress) -> Result:
+def _march(scene: Scene, *, radiance: bool, progress, checkpoint=None,
+           resume: bool = False) -> Result:
     t_start = time.perf_counter()
     timings: dict[str, float] = {}
     # refuse a scene that cannot fit before anything large is allocated
@@ -246,7 +256,21 @@ def _march(scene: Scene, *, radiance: bool, progress) -> Result:
     bands = []
     previous = None
     workspace = Workspace()
-    for batch in _batches(problem, memory.batch):
+    checkpoints = (Checkpoints(checkpoint, scene, radiance)
+                   if checkpoint is not None and nb > 1 else None)
+    state = checkpoints.resumable() if checkpoints is not None and resume else None
+    if state is not None:
+        # the batches and basis of the interrupted solve, so every band sees the same inputs
+        bands, previous = checkpoints.restore(state, tallies, inelastic.handed, inelastic.info)
+    elif checkpoints is not None:
+        state = Resumed(batch=memory.batch, restart=memory.restart)
+        checkpoints.start(state.batch, state.restart)
+    done = 0 if state is None else state.done
+    batch_size, restart = (memory.batch, memory.restart) if state is None else (state.batch,
+                                                                                state.restart)
+    for batch in _batches(problem, batch_size):
+        if batch[0] < done:
+            continue
         setups = [_band_setup(problem, unc, kernels, band, inelastic.handed[band])
                   for band in batch]
         solutions = solve_bands([s[0] for s in setups], method=opts.method,
@@ -254,7 +278,7 @@ def _march(scene: Scene, *, radiance: bool, progress) -> Result:
                                 scheme=opts.scheme, precision=opts.precision,
                                 acceleration=opts.acceleration,
                                 guess=_guess(previous, [s[3] for s in setups]),
-                                workspace=workspace, restart=memory.restart)
+                                workspace=workspace, restart=restart)
         # the workspace's arrays are the next batch's: keep a copy of the last state
         previous = (solutions[-1].state.copy(), setups[-1][3])
         for band, (_, leaving, unc_fraction, _), sol in zip(batch, setups, solutions,
@@ -273,6 +297,9 @@ def _march(scene: Scene, *, radiance: bool, progress) -> Result:
             bands.append(_band_record(sol, wavelength))
             if progress is not None:
                 progress(band + 1, nb, f"{wavelength:g} nm")
+        if checkpoints is not None:
+            checkpoints.save(state, batch, tallies, bands[-len(batch):], inelastic.handed,
+                             inelastic.info, previous)
     timings["total_s"] = time.perf_counter() - t_start
     short = [b for b in bands if not b["converged"]]
     if short:
@@ -285,6 +312,7 @@ def _march(scene: Scene, *, radiance: bool, progress) -> Result:
             f"solver.tolerance", ConvergenceWarning, stacklevel=3)
     info = {
         "converged": not short,
+        "resumed_bands": done,
         "method": opts.method,
         "scheme": opts.scheme,
         "precision": opts.precision,

@@ -4,9 +4,10 @@ Every verb works from files: ``cordis run`` writes an output folder, and the oth
 output folders (or scene files).  One error policy for all verbs: an error a user can cause (a
 bad scene or sweep file, a missing file, a folder that is not a run, an option value the verb
 refuses) ends with ``cordis: error: <message>`` on standard error and exit status 2, without a
-traceback; anything else is a bug and shows its traceback.  The figures and the demo load
-matplotlib: the verbs that draw import them when they run, so that ``cordis run`` starts
-without it.
+traceback; anything else is a bug and shows its traceback.  ``cordis run`` exits with 3 when
+it saved a run some of whose bands did not converge (``--allow-unconverged``: 0).  The
+figures and the demo load matplotlib: the verbs that draw import them when they run, so that
+``cordis run`` starts without it.
 """
 
 from __future__ import annotations

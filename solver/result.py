@@ -325,7 +325,8 @@ class Result:
         Parameters
         ----------
         outdir : str or pathlib.Path
-            Output folder, created if missing. Every file is written atomically.
+            Output folder, created if missing: new, empty or holding an earlier run, which
+            the new one replaces all or nothing (:func:`solver.vtkio.save_result`).
         radiance : bool, optional
             Write ``radiance.vti`` (default: when ``self.radiance`` is present).
 

@@ -11,8 +11,10 @@ instant between the two renames, no folder, with the old run complete beside it;
 write or :func:`verify` names it).
 
 Files in the old folder that are not part of a run (figures drawn into it, notes) are carried
-into the new one as hard links before the switch.  :func:`verify` checks a folder against its
-manifest: a file missing, changed or not listed refuses the folder.
+into the new one as hard links before the switch.  One writer per output folder at a time: a
+write starts by removing the staging folders and moved-aside runs that killed writes left.
+:func:`verify` checks a folder against its manifest: a file missing, changed or not listed
+refuses the folder.
 """
 
 from __future__ import annotations
@@ -110,7 +112,8 @@ def staged_folder(folder: str | Path) -> Iterator[Path]:
         the old folder's own files over and switches; an exception removes the staging
         folder and leaves ``folder`` as it was.
     """
-    final = check_output_folder(folder)
+    # a symbolic link to a run folder: the run replaces the folder it points to
+    final = Path(os.path.realpath(check_output_folder(folder)))
     final.parent.mkdir(parents=True, exist_ok=True)
     _recover(final)
     stage = final.with_name(f".{final.name}.staging-{secrets.token_hex(4)}")

@@ -17,6 +17,7 @@ import numpy as np
 import pytest
 
 import solver
+from cordisviz.cli import main
 from solver import runfolder, vtkfile, vtkio
 from solver.runfolder import RunFolderError
 
@@ -204,3 +205,28 @@ def test_an_empty_name_and_the_current_folder_are_refused(tmp_path, monkeypatch)
         with pytest.raises(RunFolderError, match="the current folder or one above it"):
             runfolder.check_output_folder(name)
     assert runfolder.check_output_folder("new") == tmp_path / "new"
+
+
+@pytest.mark.parametrize("output, message", [
+    ("file", "exists and is not a folder"),
+    ("", "argument -o/--output: the output folder name is empty"),
+    ("notes", "the folder holds files but no CORDIS run (a.txt)"),
+])
+def test_cordis_run_refuses_an_output_folder_before_solving(tmp_path, capsys, monkeypatch,
+                                                            output, message):
+    (tmp_path / "file").write_text("x")
+    (tmp_path / "notes").mkdir()
+    (tmp_path / "notes" / "a.txt").write_text("x")
+    scene = solver.data_path("scenes", "slab.toml")
+
+    def no_solve(*args, **kwargs):
+        raise AssertionError("the solve started")
+
+    monkeypatch.setattr(solver, "solve", no_solve)
+    monkeypatch.chdir(tmp_path)
+    try:
+        status = main(["run", str(scene), "-o", output, "-q"])
+    except SystemExit as exit_:  # argparse refuses the empty name
+        status = exit_.code
+    assert status == 2
+    assert message in capsys.readouterr().err

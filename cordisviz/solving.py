@@ -12,7 +12,7 @@ from cordisviz.progress import ProgressBar
 from cordisviz.tables import format_balance
 from solver import vtkio
 from solver.memory import check_memory, memory_limit
-from solver.runfolder import check_output_folder
+from solver.runfolder import MANIFEST_FILE, check_output_folder
 
 
 def solve_and_save(
@@ -96,5 +96,5 @@ def folder_listing(output: str | Path, result: solver.Result) -> str:
     names = [vtkio.FIELDS_FILE, vtkio.BOUNDARY_FILE, vtkio.SURFACES_FILE]
     names += [vtkio.RADIANCE_FILE] if result.radiance is not None else []
     names += [vtkio.OPTICS_FILE] if result.optics else []
-    names += [vtkio.BALANCE_FILE, vtkio.RUN_FILE]
+    names += [vtkio.BALANCE_FILE, vtkio.RUN_FILE, MANIFEST_FILE]
     return f"{output}/ ({', '.join(names)})"

@@ -14,7 +14,8 @@ import pytest
 from hypothesis import HealthCheck, given, seed, settings
 from hypothesis import strategies as st
 
-from tests.scene_mutations import CLASSES, Worker, make_case, outcome
+from tests.fuzz_worker import Worker, outcome
+from tests.scene_mutations import CLASSES, make_case
 
 pytestmark = pytest.mark.slow
 

@@ -15,7 +15,8 @@ import argparse
 import collections
 import time
 
-from tests.scene_mutations import CLASSES, Worker, run_cases
+from tests.fuzz_worker import Worker, run_cases
+from tests.scene_mutations import CLASSES
 
 GOOD = ("clean error", "success")
 VERDICTS = ("traceback", "hang", "crash", "memory", "unnamed error", "silent acceptance",

@@ -13,7 +13,7 @@ import numpy as np
 
 from solver.faces import FACES
 from solver.problem import Problem
-from solver.scene import SceneError
+from solver.scene import PointSource, SceneError
 
 
 def check_losses(problem: Problem) -> None:
@@ -26,8 +26,8 @@ def check_losses(problem: Problem) -> None:
     Raises
     ------
     SceneError
-        Naming the first such band and why: no vacuum face, no absorption (nor Raman) in any
-        voxel, every reflecting face and object of reflectance 1.
+        Naming the first such band with light in it and why: no vacuum face, no absorption
+        (nor Raman) in any voxel, every reflecting face and object of reflectance 1.
     """
     scene = problem.scene
     nb = problem.nbands
@@ -48,7 +48,12 @@ def check_losses(problem: Problem) -> None:
     medium = problem.geometry.medium
     extinction_loss = problem.absorption + problem.inelastic.raman_field
     lossy |= np.any(extinction_loss[:, medium] > 0.0, axis=1) if medium.any() else False
-    closed = np.nonzero(~lossy)[0]
+    # a band without light has the zero solution
+    lit = np.zeros(nb, dtype=bool)
+    for source in scene.sources:
+        given = source.power if isinstance(source, PointSource) else source.irradiance
+        lit |= np.broadcast_to(np.asarray(given, dtype=float), (nb,)) > 0.0
+    closed = np.nonzero(~lossy & lit)[0]
     if closed.size == 0:
         return
     band = int(closed[0])

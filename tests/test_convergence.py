@@ -125,8 +125,12 @@ def test_closed_lossless_scene_is_refused_before_solving(monkeypatch, name, scen
         "z+": {"type": "lambertian", "reflectance": [0.99, 1.0]}}},
     closed_white_box(objects=[{"min": [0.0, 0.0, 0.0], "max": [0.25, 0.25, 0.25],
                                "reflectance": 0.5}]),
+    # lossless at 550 nm, but no light there
+    closed_white_box() | {
+        "medium": {"model": "custom", "absorption": [0.1, 0.0], "scattering": 1.0},
+        "source": [{"type": "point", "position": [0.5, 0.5, 0.5], "power": [1.0, 0.0]}]},
 ])
-def test_a_scene_with_a_loss_in_every_band_is_solved(scene):
+def test_a_scene_with_a_loss_in_every_lit_band_is_solved(scene):
     result = solver.solve(solver.Scene.from_dict(scene))
     assert result.info["converged"] is True
 

@@ -4,9 +4,10 @@ Every verb works from files: ``cordis run`` writes an output folder, and the oth
 output folders (or scene files).  One error policy for all verbs: an error a user can cause (a
 bad scene or sweep file, a missing file, a folder that is not a run, an option value the verb
 refuses) ends with ``cordis: error: <message>`` on standard error and exit status 2, without a
-traceback; anything else is a bug and shows its traceback.  The figures and the demo load
-matplotlib: the verbs that draw import them when they run, so that ``cordis run`` starts
-without it.
+traceback; anything else is a bug and shows its traceback.  ``cordis run`` exits with 3 when
+it saved a run some of whose bands did not converge (``--allow-unconverged``: 0).  The
+figures and the demo load matplotlib: the verbs that draw import them when they run, so that
+``cordis run`` starts without it.
 """
 
 from __future__ import annotations
@@ -24,12 +25,14 @@ from cordisviz.comparison import compare
 from cordisviz.image import render
 from cordisviz.solving import solve_and_save
 from cordisviz.sweep import CSV_FILE, read_sweep, run_sweep
+from cordisviz.tables import format_convergence
 from cordisviz.viewer import FIELDS, MODES, show
 from solver import __version__
 from solver.fields import VOXEL_POWERS
 from solver.render import TERMS
 
 EXIT_USER_ERROR = 2
+EXIT_UNCONVERGED = 3
 EXIT_INTERRUPTED = 130
 
 
@@ -78,8 +81,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     Returns
     -------
     int
-        Exit status: 0 on success, 1 when a demo experiment failed, 2 on a user error, 130
-        when interrupted.
+        Exit status: 0 on success, 1 when a demo experiment failed, 2 on a user error, 3 when
+        ``cordis run`` saved a run some of whose bands did not converge (unless
+        ``--allow-unconverged``), 130 when interrupted.
     """
     parser = build_parser()
     args = parser.parse_args(list(sys.argv[1:] if argv is None else argv))
@@ -124,7 +128,9 @@ def _add_run(verbs) -> None:
         ),
     )
     run.add_argument("scene", type=Path, help="scene file (.toml)")
-    run.add_argument("-o", "--output", type=Path, help="output folder (default: out/<scene name>)")
+    run.add_argument("-o", "--output", type=_folder_name,
+                     help="output folder (default: out/<scene name>); new, empty or holding an "
+                          "earlier run, which the new run replaces whole")
     run.add_argument(
         "--save-radiance", action="store_true", help="also save the angular radiance and source"
     )
@@ -134,16 +140,37 @@ def _add_run(verbs) -> None:
         help="also solve with half the directions and half the voxels per axis and estimate "
              "the discretisation error of the face totals and absorbed powers (balance.csv "
              "error_* columns, run.json error_estimate)")
+    run.add_argument(
+        "--checkpoint", type=_folder_name, metavar="DIR",
+        help="folder for per-band checkpoints of a multi-band solve (default: .OUT.checkpoint "
+             "beside the output folder; removed once the run is saved)")
+    run.add_argument(
+        "--resume", action="store_true",
+        help="continue an interrupted run from its checkpoint: the finished bands are read "
+             "back, the others solved (the same result as an uninterrupted run)")
+    run.add_argument(
+        "--allow-unconverged", action="store_true",
+        help="exit 0 even when some bands ran out of sweeps before meeting the tolerance "
+             "(the run is saved either way; without this flag such a run exits with 3)")
     run.set_defaults(handler=_run)
 
 
 def _run(args: argparse.Namespace) -> int:
     scene = solver.Scene.from_toml(args.scene)
     output = args.output or Path("out") / args.scene.stem
+    checkpoint = args.checkpoint or output.parent / f".{output.name}.checkpoint"
     with _warnings_as_notes():
-        solve_and_save(scene, output, radiance=args.save_radiance,
-                       label=f"solving {args.scene.name}", quiet=args.quiet, report=True,
-                       error_estimate=args.error_estimate)
+        result = solve_and_save(scene, output, radiance=args.save_radiance,
+                                label=f"solving {args.scene.name}", quiet=args.quiet,
+                                report=True, error_estimate=args.error_estimate,
+                                checkpoint=checkpoint, resume=args.resume)
+    if args.resume and not args.quiet:
+        print(f"resumed: {result.info.get('resumed_bands', 0)} of {result.nbands} bands read "
+              f"back from {checkpoint}", file=sys.stderr)
+    if not result.info.get("converged", True) and not args.allow_unconverged:
+        print(f"cordis: not converged: {format_convergence(result)}; the run is saved in "
+              f"{output} (--allow-unconverged exits 0)", file=sys.stderr)
+        return EXIT_UNCONVERGED
     return 0
 
 
@@ -401,6 +428,13 @@ def _refused_values() -> Iterator[None]:
         raise CliError(str(err)) from None
 
 
+def _folder_name(text: str) -> Path:
+    """An output folder name from the command line (an empty one would mean ``.``)."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError("the output folder name is empty")
+    return Path(text)
+
+
 def _check_figure(path: Path) -> None:
     from cordisviz.figures import check_figure_path
 
@@ -414,7 +448,10 @@ def _message(err: BaseException) -> str:
     """The text of a user error; OS errors name the file they concern."""
     if isinstance(err, OSError) and err.filename is not None and err.strerror:
         return f"{err.filename}: {err.strerror}"
-    return str(err)
+    if isinstance(err, MemoryError) and not str(err):
+        return ("out of memory: an allocation failed although the memory estimate allowed "
+                "it; use a smaller grid.shape, quadrature.directions or fewer bands")
+    return str(err) or type(err).__name__
 
 
 if __name__ == "__main__":

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import shutil
 import sys
 from pathlib import Path
 from typing import TextIO
@@ -11,6 +12,7 @@ from cordisviz.progress import ProgressBar
 from cordisviz.tables import format_balance
 from solver import vtkio
 from solver.memory import check_memory, memory_limit
+from solver.runfolder import MANIFEST_FILE, check_output_folder
 
 
 def solve_and_save(
@@ -24,6 +26,8 @@ def solve_and_save(
     report: bool = False,
     stream: TextIO | None = None,
     error_estimate: bool = False,
+    checkpoint: str | Path | None = None,
+    resume: bool = False,
 ) -> solver.Result:
     """Solve a scene with a progress bar and save the result to a run folder at once.
 
@@ -47,6 +51,11 @@ def solve_and_save(
     error_estimate : bool
         Also estimate the discretisation errors (``solver.solve(..., error_estimate=True)``);
         the balance table then shows them.
+    checkpoint : str or pathlib.Path, optional
+        Folder for the per-batch checkpoints of a multi-band solve (``solver.solve``);
+        removed once the run is saved.
+    resume : bool
+        Continue the interrupted solve whose checkpoint is in ``checkpoint``.
 
     Returns
     -------
@@ -57,7 +66,10 @@ def solve_and_save(
     ------
     solver.SceneError
         When the solve would not fit in memory (before anything large is allocated).
+    solver.runfolder.RunFolderError
+        When no run can be written to ``output`` (checked before the solve).
     """
+    check_output_folder(output)
     limit = memory_limit()
     estimate = check_memory(scene, radiance=radiance, limit=limit)
     if not quiet:
@@ -65,9 +77,12 @@ def solve_and_save(
               f"({limit.source})", file=sys.stderr)
     with ProgressBar(label, enabled=not quiet) as progress:
         result = solver.solve(scene, radiance=radiance, progress=progress,
-                              error_estimate=error_estimate)
+                              error_estimate=error_estimate, checkpoint=checkpoint,
+                              resume=resume)
     result.info.update(info or {})
     result.save(output)
+    if checkpoint is not None:
+        shutil.rmtree(checkpoint, ignore_errors=True)
     if report:
         stream = sys.stdout if stream is None else stream
         if not quiet:
@@ -81,5 +96,5 @@ def folder_listing(output: str | Path, result: solver.Result) -> str:
     names = [vtkio.FIELDS_FILE, vtkio.BOUNDARY_FILE, vtkio.SURFACES_FILE]
     names += [vtkio.RADIANCE_FILE] if result.radiance is not None else []
     names += [vtkio.OPTICS_FILE] if result.optics else []
-    names += [vtkio.BALANCE_FILE, vtkio.RUN_FILE]
+    names += [vtkio.BALANCE_FILE, vtkio.RUN_FILE, MANIFEST_FILE]
     return f"{output}/ ({', '.join(names)})"

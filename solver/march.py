@@ -17,8 +17,10 @@ from dataclasses import dataclass
 import numpy as np
 from threadpoolctl import threadpool_limits
 
+from solver.checkpoint import Checkpoints, Resumed
 from solver.error import estimate_errors
 from solver.grid import SnapWarning, snapped_objects
+from solver.losses import check_losses
 from solver.memory import check_memory, memory_limit
 from solver.problem import Problem
 from solver.result import Result
@@ -40,8 +42,15 @@ from solver.transport.iterate import (
 from solver.transport.uncollided import Uncollided, cast_uncollided
 
 
+class ConvergenceWarning(UserWarning):
+    """Some bands ran out of sweeps (``solver.max_iterations``) before meeting the tolerance:
+    their tallies hold the last iterate and the balance residual shows what is missing
+    (``info["converged"]`` is False, and each entry of ``info["bands"]`` says ``converged``,
+    ``iterations`` and ``residual``)."""
+
+
 def solve(scene: Scene, *, radiance: bool = False, progress=None,
-          error_estimate: bool = False) -> Result:
+          error_estimate: bool = False, checkpoint=None, resume: bool = False) -> Result:
     """Solve a scene.
 
     Parameters
@@ -57,15 +66,31 @@ def solve(scene: Scene, *, radiance: bool = False, progress=None,
         and estimate the discretisation error of the face totals and absorbed powers from the
         differences (:mod:`solver.error`): balance columns ``error_<quantity>`` [W] and
         ``info["error_estimate"]``.
+    checkpoint : str or pathlib.Path, optional
+        Folder for per-batch checkpoints of a multi-band solve (:mod:`solver.checkpoint`):
+        after every batch of bands its tallies and the state the later bands start from.
+    resume : bool
+        Continue from the checkpoint in ``checkpoint`` (when it holds one of this scene): the
+        finished bands are read back, the others solved, and the result is the one an
+        uninterrupted solve gives (bit for bit on the same machine and thread count).
 
     Returns
     -------
     Result
+        ``info["converged"]`` tells whether every band met the tolerance; a solve that leaves
+        some band short warns (:class:`ConvergenceWarning`).
+
+    Raises
+    ------
+    SceneError
+        When the scene does not fit in memory, or is closed and lossless in some band (no
+        vacuum face, no absorption, every surface of reflectance 1: no steady solution).
     """
     # The sweeps run on numba's threads; BLAS threads on top of them only contend (the
     # scattering source asks for its own, between sweeps).
     with threadpool_limits(limits=1, user_api="blas"), _base_pages():
-        result = _march(scene, radiance=radiance, progress=progress)
+        result = _march(scene, radiance=radiance, progress=progress, checkpoint=checkpoint,
+                        resume=resume)
         if error_estimate:
             if progress is not None:
                 progress(result.nbands, result.nbands, "error estimate: coarser solves")
@@ -188,13 +213,16 @@ def _guess(previous, src_norms: list):
 
 
 def _band_record(sol: BandSolution, wavelength: float) -> dict:
-    return {"wavelength_nm": wavelength, "sweeps": sol.iterations, "history": sol.history,
+    return {"wavelength_nm": wavelength, "converged": sol.converged,
+            "iterations": sol.iterations, "residual": sol.residual,
+            "sweeps": sol.iterations, "history": sol.history,
             "order_power_W": sol.order_power, "seconds": sol.seconds,
             "acceleration": sol.acceleration, "fixed_up": sol.fixed_up,
             "diamond": sol.diamond}
 
 
-def _march(scene: Scene, *, radiance: bool, progress) -> Result:
+def _march(scene: Scene, *, radiance: bool, progress, checkpoint=None,
+           resume: bool = False) -> Result:
     t_start = time.perf_counter()
     timings: dict[str, float] = {}
     # refuse a scene that cannot fit before anything large is allocated
@@ -202,6 +230,7 @@ def _march(scene: Scene, *, radiance: bool, progress) -> Result:
     limit = memory_limit()
     memory = check_memory(scene, radiance=radiance, limit=limit)
     problem = Problem.from_scene(scene)
+    check_losses(problem)
     notes = snapped_objects(scene, problem.geometry)
     for note in notes:
         warnings.warn(note, SnapWarning, stacklevel=3)
@@ -222,7 +251,21 @@ def _march(scene: Scene, *, radiance: bool, progress) -> Result:
     bands = []
     previous = None
     workspace = Workspace()
-    for batch in _batches(problem, memory.batch):
+    checkpoints = (Checkpoints(checkpoint, scene, radiance)
+                   if checkpoint is not None and nb > 1 else None)
+    state = checkpoints.resumable() if checkpoints is not None and resume else None
+    if state is not None:
+        # the batches and basis of the interrupted solve, so every band sees the same inputs
+        bands, previous = checkpoints.restore(state, tallies, inelastic.handed, inelastic.info)
+    elif checkpoints is not None:
+        state = Resumed(batch=memory.batch, restart=memory.restart)
+        checkpoints.start(state.batch, state.restart)
+    done = 0 if state is None else state.done
+    batch_size, restart = (memory.batch, memory.restart) if state is None else (state.batch,
+                                                                                state.restart)
+    for batch in _batches(problem, batch_size):
+        if batch[0] < done:
+            continue
         setups = [_band_setup(problem, unc, kernels, band, inelastic.handed[band])
                   for band in batch]
         solutions = solve_bands([s[0] for s in setups], method=opts.method,
@@ -230,7 +273,7 @@ def _march(scene: Scene, *, radiance: bool, progress) -> Result:
                                 scheme=opts.scheme, precision=opts.precision,
                                 acceleration=opts.acceleration,
                                 guess=_guess(previous, [s[3] for s in setups]),
-                                workspace=workspace, restart=memory.restart)
+                                workspace=workspace, restart=restart)
         # the workspace's arrays are the next batch's: keep a copy of the last state
         previous = (solutions[-1].state.copy(), setups[-1][3])
         for band, (_, leaving, unc_fraction, _), sol in zip(batch, setups, solutions,
@@ -249,8 +292,22 @@ def _march(scene: Scene, *, radiance: bool, progress) -> Result:
             bands.append(_band_record(sol, wavelength))
             if progress is not None:
                 progress(band + 1, nb, f"{wavelength:g} nm")
+        if checkpoints is not None:
+            checkpoints.save(state, batch, tallies, bands[-len(batch):], inelastic.handed,
+                             inelastic.info, previous)
     timings["total_s"] = time.perf_counter() - t_start
+    short = [b for b in bands if not b["converged"]]
+    if short:
+        worst = max(short, key=lambda b: b["residual"])
+        warnings.warn(
+            f"{len(short)} of {nb} bands did not converge within solver.max_iterations = "
+            f"{opts.max_iterations} (tolerance {opts.tolerance:g}; worst: "
+            f"{worst['wavelength_nm']:g} nm, residual {worst['residual']:.3g} after "
+            f"{worst['iterations']} sweeps): raise solver.max_iterations or loosen "
+            f"solver.tolerance", ConvergenceWarning, stacklevel=3)
     info = {
+        "converged": not short,
+        "resumed_bands": done,
         "method": opts.method,
         "scheme": opts.scheme,
         "precision": opts.precision,

@@ -325,7 +325,8 @@ class Result:
         Parameters
         ----------
         outdir : str or pathlib.Path
-            Output folder, created if missing. Every file is written atomically.
+            Output folder, created if missing: new, empty or holding an earlier run, which
+            the new one replaces all or nothing (:func:`solver.vtkio.save_result`).
         radiance : bool, optional
             Write ``radiance.vti`` (default: when ``self.radiance`` is present).
 
@@ -337,13 +338,17 @@ class Result:
         return vtkio.save_result(self, outdir, radiance=radiance)
 
 
-def load(outdir: str | Path) -> Result:
+def load(outdir: str | Path, *, verify: bool = True) -> Result:
     """Read a saved run.
 
     Parameters
     ----------
     outdir : str or pathlib.Path
         Output folder written by :meth:`Result.save` (at least ``fields.vti``).
+    verify : bool
+        Check every file against the folder's ``manifest.json`` first and refuse a folder
+        that is incomplete or mixes files of two runs (False: read folders written before
+        manifests, unchecked).
 
     Returns
     -------
@@ -354,6 +359,7 @@ def load(outdir: str | Path) -> Result:
     Raises
     ------
     solver.vtkio.OutputFolderError
-        If the folder holds no ``fields.vti`` or a file is unreadable or lacks an array.
+        If the folder holds no ``fields.vti``, is incomplete or mixed (with ``verify``), or
+        a file is unreadable or lacks an array.
     """
-    return Result(**vtkio.read_run(outdir))
+    return Result(**vtkio.read_run(outdir, verify=verify))

@@ -163,7 +163,8 @@ def test_band_outside_the_water_table_is_refused_when_the_scene_is_built():
     common = dict(grid=Grid(size=(1.0, 1.0, 1.0), shape=(2, 2, 2)),
                   sources=[PointSource(position=(0.5, 0.5, 0.5), power=1.0)])
     with pytest.raises(SceneError, match=r"^medium\.model: band at 370 nm lies outside the "
-                                         r"Pope & Fry \(1997\) a_w table"):
+                                         r"pure-water a_w \(Pope & Fry 1997, Smith & Baker "
+                                         r"1981\) table \(380-800 nm\)"):
         Scene(spectrum=Bands(wavelengths=[370.0, 440.0]), medium=PureWater(), **common)
     with pytest.raises(SceneError, match=r"^medium\.model: band at 390 nm lies outside the "
                                          r"Bricaud et al\. \(1998\) table"):

@@ -32,6 +32,8 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
+from solver.vtkfile import fsync
+
 MANIFEST_FILE = "manifest.json"
 MANIFEST_FORMAT = 1
 
@@ -134,17 +136,17 @@ def write_manifest(folder: Path) -> Path:
     itself flushed, with the folder)."""
     files = {}
     for path in sorted(p for p in folder.rglob("*") if p.is_file()):
-        _fsync(path)
+        fsync(path)
         files[path.relative_to(folder).as_posix()] = {"bytes": path.stat().st_size,
                                                       "sha256": _digest(path)}
     for sub in sorted({p.parent for p in folder.rglob("*")} | {folder}):
-        _fsync(sub)
+        fsync(sub)
     folders = sorted(p.relative_to(folder).as_posix() for p in folder.rglob("*") if p.is_dir())
     manifest = folder / MANIFEST_FILE
     manifest.write_text(json.dumps({"format": MANIFEST_FORMAT, "files": files,
                                     "folders": folders}, indent=1))
-    _fsync(manifest)
-    _fsync(folder)
+    fsync(manifest)
+    fsync(folder)
     return manifest
 
 
@@ -210,7 +212,7 @@ def _switch(stage: Path, final: Path) -> None:
         os.rename(final, aside)
         os.rename(stage, final)
         shutil.rmtree(aside, ignore_errors=True)
-    _fsync(final.parent)
+    fsync(final.parent)
 
 
 def _exchange(a: Path, b: Path) -> bool:
@@ -221,7 +223,7 @@ def _exchange(a: Path, b: Path) -> bool:
     except (OSError, AttributeError):
         return False
     if renameat2(_AT_FDCWD, os.fsencode(a), _AT_FDCWD, os.fsencode(b), _RENAME_EXCHANGE) == 0:
-        _fsync(b.parent)
+        fsync(b.parent)
         return True
     code = ctypes.get_errno()
     if code in (errno.EINVAL, errno.ENOSYS, errno.ENOTSUP, errno.EOPNOTSUPP):
@@ -278,11 +280,3 @@ def _digest(path: Path) -> str:
         while chunk := stream.read(1 << 20):
             sha.update(chunk)
     return sha.hexdigest()
-
-
-def _fsync(path: Path) -> None:
-    fd = os.open(path, os.O_RDONLY)
-    try:
-        os.fsync(fd)
-    finally:
-        os.close(fd)

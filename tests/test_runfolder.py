@@ -25,7 +25,7 @@ KILLED = 77
 
 #: (object, attribute) of every file step of a save.
 STEPS = [
-    (vtkfile, "write_xml"), (pathlib.Path, "write_text"), (runfolder, "_fsync"),
+    (vtkfile, "write_xml"), (pathlib.Path, "write_text"), (runfolder, "fsync"),
     (runfolder, "_exchange"), (os, "rename"), (os, "link"), (shutil, "rmtree"),
 ]
 

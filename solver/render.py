@@ -8,16 +8,24 @@ Omega:
 
 ``multiple``
     Light scattered out of the saved collided radiance (``radiance.vti``), *gathered* with the
-    phase function toward the exact view direction,
+    phase function toward the camera,
     S(-Omega) = sum_k b_k sum_m w_m p_k(Omega_m . -Omega) psi_m, where p_k are the cell means of
     each phase component on the direction set (as the solver discretises them) normalised so
-    that sum_m w_m p_k = 1.  Constant in a voxel, integrated in closed form.
+    that sum_m w_m p_k = 1, tabulated on :data:`VIEW_TABLE` view directions (the nearest one
+    is taken, within about 2.5 degrees).  Gathered once per voxel, toward the camera from the
+    voxel's centre (a voxel spans a few degrees seen from the camera, the ordinates of the
+    collided field tens); per pixel in a box with periodic faces, where one voxel is seen
+    along many directions.  Constant in a voxel, integrated in closed form.
 ``single``
-    Single scattering of the *uncollided* light of every source, exactly:
+    Single scattering of the *uncollided* light of every source, with the whole phase function
+    and scattering coefficient (see :class:`solver.problem.ViewOptics`):
     b_k p_k(Omega_src . -Omega) P / (4 pi r^2) exp(-tau(src -> x)) for a point source and
-    b_k p_k(d . -Omega) E exp(-tau(entry -> x)) for a beam, with tau by a DDA through c from
-    each sample point back to the source.  Sampled by the midpoint rule on sub-intervals no
-    longer than a quarter of the distance to a point source.
+    b_k p_k(d . -Omega) E exp(-tau(entry -> x)) for a beam.  tau = kappa r, r the exact
+    distance to the source (for a beam, back to its entry face) and kappa the mean extinction
+    along the path, computed by a DDA from every voxel corner and interpolated trilinearly
+    (over the corners the light reaches, with their share as a factor): exact in a homogeneous
+    medium, shadow edges smooth at the voxel size.  Sampled by the midpoint rule on
+    sub-intervals no longer than a quarter of the distance to a point source.
 ``emission``
     Isotropic inelastic emission, ``inelastic_emission / (4 pi V)``.
 ``surfaces``

@@ -367,7 +367,8 @@ def march_rays(o, dirs, spacing, material, c, kappa, visible, gather, b_gather, 
     object_exitance : numpy.ndarray
         (6, nx, ny, nz, bands) exitance of every object voxel face [W m^-2].
     use : numpy.ndarray
-        (4,) bool: the terms multiple, single, emission, surfaces.
+        (4,) bool: the multiple term gathered per pixel, the single term, the volume source
+        (``emission``), the surfaces.
     out : numpy.ndarray
         (pixels, bands) output, added to.
     """

@@ -150,6 +150,37 @@ def test_single_scattering_of_a_peaked_medium_keeps_the_whole_phase_function(pea
             assert image.radiance[0, row, col] == pytest.approx(reference, rel=5e-3), (row, col)
 
 
+def test_a_lambertian_floor_renders_smoothly_between_its_pixels():
+    """A lamp over a Lambertian floor in purely absorbing water, a camera looking down: the
+    floor's radiance rho E(x) / pi exp(-a t), E the direct irradiance at the hit point, within
+    1.5 % per image pixel (measured 0.66 %; the face pixels held constant gave 8.3 %), and the
+    steps between neighbouring image pixels those of the closed form within 1 % (measured
+    0.4 %; constant face pixels: 14 %), along the row and the diagonal through the lamp."""
+    a, rho, power, lamp = 0.1, 0.5, 1.0, np.array([0.5, 0.5, 0.6])
+    scene = Scene.from_dict({
+        "grid": {"size": [1.0, 1.0, 1.0], "shape": [20, 20, 20]},
+        "spectrum": {"wavelengths": [550.0], "width": 10.0},
+        "medium": {"model": "custom", "absorption": a, "scattering": 0.0},
+        "source": [{"type": "point", "position": lamp.tolist(), "power": power}],
+        "boundary": {"z-": {"type": "lambertian", "reflectance": rho}},
+        "quadrature": {"directions": 26},
+    })
+    result = solve(scene, radiance=True)
+    origin = np.array([0.5, 0.5, 0.99])
+    camera = make_camera(result, position=origin.tolist(), look_at=[0.5, 0.5, 0.0],
+                         up=[0.0, 1.0, 0.0], fov=50.0, resolution=[60, 60])
+    image = render(result, camera, terms=("surfaces",)).radiance[0]
+    dirs = pixel_directions(camera)
+    t = -origin[2] / dirs[..., 2]
+    d = np.linalg.norm(origin + t[..., None] * dirs - lamp, axis=-1)
+    expected = (rho / math.pi * power / (FOUR_PI * d * d) * (lamp[2] / d)
+                * np.exp(-a * d) * np.exp(-a * t))
+    np.testing.assert_allclose(image, expected, rtol=0.015, atol=0)
+    for ours, exact in ((image[30], expected[30]), (np.diag(image), np.diag(expected))):
+        steps = ours[1:] / ours[:-1] - exact[1:] / exact[:-1]
+        assert np.abs(steps).max() <= 0.01
+
+
 def test_gather_of_isotropic_radiance_is_b_psi():
     """Isotropic radiance psi scattered by any phase function gives the source b psi, so a ray
     through a homogeneous box sees b psi (1 - e^{-c L}) / c (Lebedev 74, negative weights)."""

@@ -195,6 +195,37 @@ def _single(x, i, j, k, v, spacing, b_k, phase_table, point_pos, point_power, be
 
 
 @numba.njit(cache=True)
+def _add_wall(wall, face, a, cell, x, spacing, n, transmittance, out):
+    """Add the radiance exitance / pi of Lambertian box face ``face`` (normal axis ``a``) at
+    the hit point ``x`` [m] of a ray in voxel ``cell``, interpolated bilinearly between the
+    centres of the face pixels (held at the edge ones beyond them), attenuated by
+    ``transmittance`` (bands,)."""
+    u_axis = 1 if a == 0 else 0
+    v_axis = 1 if a == 2 else 2
+    lo = np.empty(2, dtype=np.int64)
+    hi = np.empty(2, dtype=np.int64)
+    f = np.empty(2)
+    for q in range(2):
+        e = u_axis if q == 0 else v_axis
+        # the position within the (possibly wrapped) cell, in pixel units from pixel centres
+        local = x[e] / spacing[e] - math.floor(x[e] / spacing[e])
+        u = cell[e] + min(max(local, 0.0), 1.0) - 0.5
+        i0 = int(math.floor(u))
+        if i0 < 0:
+            lo[q], hi[q], f[q] = 0, 0, 0.0
+        elif i0 >= n[e] - 1:
+            lo[q], hi[q], f[q] = n[e] - 1, n[e] - 1, 0.0
+        else:
+            lo[q], hi[q], f[q] = i0, i0 + 1, u - i0
+    for b in range(out.shape[0]):
+        value = ((1.0 - f[0]) * ((1.0 - f[1]) * wall[face, lo[0], lo[1], b]
+                                 + f[1] * wall[face, lo[0], hi[1], b])
+                 + f[0] * ((1.0 - f[1]) * wall[face, hi[0], lo[1], b]
+                           + f[1] * wall[face, hi[0], hi[1], b]))
+        out[b] += transmittance[b] * value / math.pi
+
+
+@numba.njit(cache=True)
 def _entry(o, d, size, face_kind):
     """Ray parameters where the ray along d from o enters and leaves the box [0, size] [m];
     periodic axes do not bound it (the layer is infinite along them)."""
@@ -310,10 +341,9 @@ def _march_one(o, d, pix, spacing, material, c, kappa, visible, gather, b_gather
             else:
                 if kind == WALL and use[3]:
                     cell[a] = min(max(cell[a], 0), n[a] - 1)
-                    p1 = cell[1] if a == 0 else cell[0]
-                    p2 = cell[1] if a == 2 else cell[2]
-                    for b in range(nb):
-                        out[b] += transmittance[b] * wall[face, p1, p2, b] / math.pi
+                    for e in range(3):
+                        x[e] = o[e] + t_exit * d[e]
+                    _add_wall(wall, face, a, cell, x, spacing, n, transmittance, out)
                 return
         if material[cell[0], cell[1], cell[2]] != 0:
             if use[3]:

@@ -312,17 +312,19 @@ def _add_render(verbs) -> None:
     parser.add_argument("--terms", nargs="+", choices=TERMS, default=list(TERMS),
                         help="light to include (default: all)")
     parser.add_argument("--spectral", type=Path, metavar="FILE",
-                        help="also write the radiance per band (.npy or .vti)")
+                        help="where to write the radiance per band, [W m^-2 sr^-1] (.npy or "
+                        ".vti; default: the PNG's name with .vti)")
     parser.set_defaults(handler=_render)
 
 
 def _render(args: argparse.Namespace) -> int:
+    spectral = args.spectral or Path(args.output).with_suffix(".vti")
     with _refused_values(), _warnings_as_notes():
         render(args.outdir, args.output, position=args.camera_position, look_at=args.look_at,
                up=args.up, fov=args.fov, resolution=args.resolution, exposure=args.exposure,
                tone=args.tone, white_balance=not args.no_white_balance, terms=args.terms,
-               spectral=args.spectral)
-    print(f"wrote {args.output}")
+               spectral=spectral)
+    print(f"wrote {args.output} and {spectral}")
     return 0
 
 

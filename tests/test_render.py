@@ -230,6 +230,27 @@ def test_save_spectral_round_trip(thin_point_source, tmp_path):
     assert save_spectral(image, tmp_path / "img.vti").is_file()
 
 
+def test_cordis_render_writes_the_png_and_the_radiance_per_band_beside_it(thin_point_source,
+                                                                          tmp_path):
+    """The .vti beside the PNG holds the radiance of render() per band (row 0 at the top as
+    y = H - 1, one cell component per band named like 550nm)."""
+    from cordisviz.cli import main
+    from solver import vtkfile
+
+    result = thin_point_source[0]
+    result.save(tmp_path / "run")
+    camera = make_camera(solver.load(tmp_path / "run"), resolution=[6, 4])
+    assert main(["render", str(tmp_path / "run"), "-o", str(tmp_path / "view.png"),
+                 "--resolution", "6", "4"]) == 0
+    assert (tmp_path / "view.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    data = vtkfile.read_image(tmp_path / "view.vti")
+    values = vtkfile.cell_values(data, "radiance", tmp_path / "view.vti")
+    expected = render(solver.load(tmp_path / "run"), camera).radiance
+    # cells x fastest: column (x) within a row, rows from the bottom of the image up
+    flipped = expected[:, ::-1, :]
+    np.testing.assert_allclose(values.T, flipped.reshape(expected.shape[0], -1), rtol=1e-12)
+
+
 def test_camera_errors_name_the_key():
     """Bad camera overrides raise errors naming the camera key and the value."""
     with pytest.raises(ValueError, match=r"camera\.fov"):

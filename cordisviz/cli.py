@@ -23,6 +23,7 @@ import solver
 from cordisviz.color import OPERATORS
 from cordisviz.comparison import compare
 from cordisviz.image import render
+from cordisviz.progress import ProgressBar
 from cordisviz.solving import solve_and_save
 from cordisviz.sweep import CSV_FILE, read_sweep, run_sweep
 from cordisviz.tables import format_convergence
@@ -311,6 +312,7 @@ def _add_render(verbs) -> None:
                         help="do not render a flat spectrum as neutral (XYZ taken as D65)")
     parser.add_argument("--terms", nargs="+", choices=TERMS, default=list(TERMS),
                         help="light to include (default: all)")
+    parser.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     parser.add_argument("--spectral", type=Path, metavar="FILE",
                         help="where to write the radiance per band, [W m^-2 sr^-1] (.npy or "
                         ".vti; default: the PNG's name with .vti)")
@@ -319,11 +321,12 @@ def _add_render(verbs) -> None:
 
 def _render(args: argparse.Namespace) -> int:
     spectral = args.spectral or Path(args.output).with_suffix(".vti")
-    with _refused_values(), _warnings_as_notes():
+    with _refused_values(), _warnings_as_notes(), \
+            ProgressBar("rendering", enabled=not args.quiet) as progress:
         render(args.outdir, args.output, position=args.camera_position, look_at=args.look_at,
                up=args.up, fov=args.fov, resolution=args.resolution, exposure=args.exposure,
                tone=args.tone, white_balance=not args.no_white_balance, terms=args.terms,
-               spectral=spectral)
+               spectral=spectral, progress=progress)
     print(f"wrote {args.output} and {spectral}")
     return 0
 

@@ -32,6 +32,7 @@ def render(
     white_balance: bool = True,
     terms: Sequence[str] = TERMS,
     spectral: str | Path | None = None,
+    progress=None,
 ) -> SpectralImage:
     """Render a saved run from a camera into a PNG.
 
@@ -57,6 +58,9 @@ def render(
         Light to include (``solver.render.TERMS``).
     spectral : str or pathlib.Path, optional
         Also write the radiance per band, ``.npy`` or ``.vti``.
+    progress : callable, optional
+        ``progress(done, total, text)`` as the rays are marched
+        (:class:`cordisviz.progress.ProgressBar`).
 
     Returns
     -------
@@ -88,7 +92,7 @@ def render(
     result = outdir if isinstance(outdir, Result) else load(outdir)
     camera = make_camera(result, position=position, look_at=look_at, up=up, fov=fov,
                          resolution=resolution)
-    image = render_image(result, camera, terms=list(terms))
+    image = render_image(result, camera, terms=list(terms), progress=progress)
     if spectral is not None:
         save_spectral(image, spectral)
     save_png(image, output, exposure=exposure, operator=tone, white_balance=white_balance)

@@ -78,6 +78,8 @@ from solver.transport.viewrays import (
 from solver.vtkfile import write_fields
 
 TERMS = ("multiple", "single", "emission", "surfaces")
+#: Parts the rays are marched in when a progress callback is given.
+PROGRESS_CHUNKS = 20
 
 
 @dataclass(frozen=True)
@@ -211,6 +213,7 @@ def render(
     *,
     terms: Collection[str] = TERMS,
     problem: Problem | None = None,
+    progress=None,
 ) -> SpectralImage:
     """Render the radiance reaching a pinhole camera in every band.
 
@@ -225,6 +228,9 @@ def render(
         Contributions to include, any of ``TERMS`` (all by default; see the module notes).
     problem : Problem, optional
         The problem solved, for a run without saved optics (default: ``result.optics``).
+    progress : callable, optional
+        Called as ``progress(done, total, text)`` as the image rows are marched (in
+        :data:`PROGRESS_CHUNKS` parts).
 
     Returns
     -------
@@ -276,12 +282,21 @@ def render(
     out = np.zeros((dirs.shape[0], result.nbands))
     flags = np.array([inputs.per_pixel, use["single"], bool(inputs.volume_source.any()),
                       use["surfaces"]])
-    march_rays(np.asarray(camera.position, dtype=float), dirs, inputs.spacing, inputs.material,
-               inputs.c, inputs.kappa, inputs.visible, inputs.gather, inputs.b_gather,
-               inputs.b_single, inputs.psi, inputs.volume_source, inputs.phase_table,
-               inputs.point_pos, inputs.point_power, inputs.beam_dir, inputs.beam_face,
-               inputs.beam_irradiance, inputs.face_kind, inputs.wall, inputs.object_exitance,
-               flags, out)
+    parts = np.array_split(np.arange(dirs.shape[0]), PROGRESS_CHUNKS if progress else 1)
+    for done, rays in enumerate(parts, start=1):
+        if rays.size == 0:
+            continue
+        chunk = slice(int(rays[0]), int(rays[-1]) + 1)
+        gather = inputs.gather[:, chunk] if inputs.per_pixel else inputs.gather
+        march_rays(np.asarray(camera.position, dtype=float), dirs[chunk], inputs.spacing,
+                   inputs.material, inputs.c, inputs.kappa, inputs.visible,
+                   np.ascontiguousarray(gather), inputs.b_gather, inputs.b_single, inputs.psi,
+                   inputs.volume_source, inputs.phase_table, inputs.point_pos,
+                   inputs.point_power, inputs.beam_dir, inputs.beam_face,
+                   inputs.beam_irradiance, inputs.face_kind, inputs.wall,
+                   inputs.object_exitance, flags, out[chunk])
+        if progress is not None:
+            progress(done, len(parts), f"{width} x {height} pixels")
     radiance = out.T.reshape(result.nbands, height, width)
     return SpectralImage(radiance, np.asarray(result.wavelengths, dtype=float).copy(),
                          np.asarray(result.band_widths, dtype=float).copy(), camera)

@@ -251,6 +251,21 @@ def test_cordis_render_writes_the_png_and_the_radiance_per_band_beside_it(thin_p
     np.testing.assert_allclose(values.T, flipped.reshape(expected.shape[0], -1), rtol=1e-12)
 
 
+@pytest.mark.parametrize("fixture", ["thin_point_source", "absorbing_floor"])
+def test_progress_reports_every_part_and_leaves_the_image_as_it_is(fixture, request):
+    """Marched in parts for the progress callback (also with the per-pixel gather of a box
+    with periodic faces), the image equals the one marched at once, exactly."""
+    result = request.getfixturevalue(fixture)[0]
+    camera = make_camera(result, position=[0.5, -0.8, 0.6], look_at=[0.5, 0.5, 0.4],
+                         up=[0.0, 0.0, 1.0], fov=50.0, resolution=[13, 7])
+    calls = []
+    parts = render(result, camera, progress=lambda done, total, text: calls.append(
+        (done, total, text)))
+    assert [c[0] for c in calls] == list(range(1, 21))
+    assert calls[-1] == (20, 20, "13 x 7 pixels")
+    np.testing.assert_array_equal(parts.radiance, render(result, camera).radiance)
+
+
 def test_camera_errors_name_the_key():
     """Bad camera overrides raise errors naming the camera key and the value."""
     with pytest.raises(ValueError, match=r"camera\.fov"):

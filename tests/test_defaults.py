@@ -43,8 +43,11 @@ def test_auto_picks_directions_from_the_sharpest_phase_function_and_peak_from_th
         146, "characteristic")
     # the scene keeps "auto": an edit of the phase function changes the choice
     assert auto.to_dict()["quadrature"]["directions"] == "auto"
-    sharper = auto.with_values({"medium.phase.g": 0.2})
-    assert sharper.solve_quadrature().directions == 86
+    # a weakly peaked point-source scene keeps 146 (ray effects on a floor at 86)
+    weaker = auto.with_values({"medium.phase.g": 0.2})
+    assert weaker.solve_quadrature().directions == 146
+    assert weaker.with_values({"quadrature.accuracy": "draft"}).solve_quadrature().directions \
+        == 26
 
 
 @pytest.mark.slow

@@ -163,10 +163,10 @@ def test_defaults_fill_a_minimal_scene():
     assert all(scene.boundary[f].type == "vacuum" for f in FACES)
     assert (scene.quadrature.type, scene.quadrature.directions, scene.quadrature.peak,
             scene.quadrature.accuracy) == ("lebedev", "auto", "auto", "standard")
-    # a non-scattering medium lit by a point source: the fewest directions of the standard
-    # table and the characteristic treatment
+    # a non-scattering medium lit by a point source: the standard table's point-source size
+    # and the characteristic treatment
     solved = scene.solve_quadrature()
-    assert (solved.directions, solved.peak) == (86, "characteristic")
+    assert (solved.directions, solved.peak) == (146, "characteristic")
     assert scene.solver == SolverOptions()
     assert scene.fluorescence.processes == () and scene.camera is None and scene.objects == ()
     assert scene.medium.model == "custom" and scene.medium.phase == Isotropic()

@@ -41,15 +41,19 @@ MAX_ORDER = 200
 #: irradiance), 146 up to 0.93 (Petzold's 0.92
 #: included), 590 beyond (HG 0.95: one case of 24 3.7 % off at 146, all within 2 % at 590);
 #: with ``characteristic`` (point sources), face totals within 1 % of the Monte Carlo for the
-#: Petzold cube at 146.  ``draft`` is about half the directions (slabs within 7 %), ``high``
+#: Petzold cube at 146, and 146 also for weakly peaked media: a lamp over a floor in thin
+#: isotropic water leaves ray effects on the floor of 2-3.5 % between neighbouring image pixels
+#: at 86 directions (the 86-point set's -z ordinate carries a full mean weight, the face pixel
+#: under the lamp 20 % too bright), 0.13-0.34 % at 146 (``tests/benchmarks/ray_effects.py``,
+#: 25^3 and 50^3 voxels).  ``draft`` is about half the directions (slabs within 7 %), ``high``
 #: about twice (the worst slab uses 31 % of its tolerance).
 AUTO_DIRECTIONS = {
     ("draft", "delta_m"): ((0.3, 26), (0.93, 86), (1.0, 146)),
     ("standard", "delta_m"): ((0.3, 86), (0.93, 146), (1.0, 590)),
     ("high", "delta_m"): ((0.3, 146), (0.93, 302), (1.0, 1202)),
     ("draft", "characteristic"): ((0.3, 26), (1.0, 86)),
-    ("standard", "characteristic"): ((0.3, 86), (1.0, 146)),
-    ("high", "characteristic"): ((0.3, 146), (1.0, 302)),
+    ("standard", "characteristic"): ((1.0, 146),),
+    ("high", "characteristic"): ((1.0, 302),),
 }
 
 

@@ -79,6 +79,7 @@ def source_transmission(point_pos, beam_dir, beam_face, spacing, material, c_unc
     n_points = point_pos.shape[0]
     n_sources = n_points + beam_dir.shape[0]
     size = (nx * spacing[0], ny * spacing[1], nz * spacing[2])
+    shape = (nx, ny, nz)
     for index in numba.prange((nx + 1) * (ny + 1) * (nz + 1)):
         k = index % (nz + 1)
         j = (index // (nz + 1)) % (ny + 1)
@@ -92,17 +93,13 @@ def source_transmission(point_pos, beam_dir, beam_face, spacing, material, c_unc
         t_delta = np.empty(3)
         tau = np.empty(c_unc.shape[3])
         for s in range(n_sources):
+            visible[s, i, j, k] = 0.0
+            kappa[s, i, j, k, :] = 0.0
             target = -1
             if s < n_points:
                 for e in range(3):
                     back[e] = point_pos[s, e] - node[e]
                 length = math.sqrt(back[0] ** 2 + back[1] ** 2 + back[2] ** 2)
-                if length == 0.0:
-                    visible[s, i, j, k] = 1.0
-                    kappa[s, i, j, k, :] = 0.0
-                    continue
-                for e in range(3):
-                    back[e] /= length
             else:
                 q = s - n_points
                 target = beam_face[q]
@@ -111,13 +108,13 @@ def source_transmission(point_pos, beam_dir, beam_face, spacing, material, c_unc
                 axis = target // 2
                 plane = size[axis] if target % 2 == 1 else 0.0
                 length = (plane - node[axis]) / back[axis] if back[axis] != 0.0 else 0.0
-            visible[s, i, j, k] = 0.0
-            kappa[s, i, j, k, :] = 0.0
             if length <= 0.0:
-                # on the entry face of a beam
+                # the point source itself, or on the entry face of a beam
                 visible[s, i, j, k] = 1.0
                 continue
-            shape = (nx, ny, nz)
+            if target < 0:
+                for e in range(3):
+                    back[e] /= length
             for e in range(3):
                 # a corner is in the voxel the path from it runs through first
                 x[e] = node[e] + 1e-9 * spacing[e] * back[e]

@@ -6,7 +6,6 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
-import textwrap
 
 import numpy as np
 import pytest
@@ -15,9 +14,8 @@ import tomli_w
 import solver
 from cordisviz.cli import main
 from solver.checkpoint import STATE_FILE
+from tests.benchmarks.resume_time import KILLED, KILLER
 from tests.test_vtkio import assert_same_result
-
-KILLED = 77
 
 ELASTIC = {
     "grid": {"size": [1.0, 1.0, 1.0], "shape": [4, 4, 4]},
@@ -40,28 +38,8 @@ INELASTIC = {
     "quadrature": {"directions": 26},
 }
 
-#: Kill the solve (as SIGKILL would: no cleanup) right after its k-th checkpoint.
-_KILLER = """
-import os, sys
-import solver
-from solver import checkpoint
-real = checkpoint.Checkpoints.save
-calls = []
-def save(self, *args, **kwargs):
-    real(self, *args, **kwargs)
-    calls.append(1)
-    if len(calls) == int(sys.argv[3]):
-        os._exit({killed})
-checkpoint.Checkpoints.save = save
-scene = solver.Scene.from_toml(sys.argv[1])
-solver.solve(scene, checkpoint=sys.argv[2])
-os._exit(0)
-"""
-
-
 def _killed_after(scene_path, folder, batches: int) -> int:
-    script = textwrap.dedent(_KILLER.format(killed=KILLED))
-    return subprocess.run([sys.executable, "-c", script, str(scene_path), str(folder),
+    return subprocess.run([sys.executable, "-c", KILLER, str(scene_path), str(folder),
                            str(batches)], timeout=300).returncode
 
 

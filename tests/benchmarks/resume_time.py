@@ -23,7 +23,11 @@ import numpy as np
 import solver
 from solver.memory import check_memory
 
-KILLER = """
+#: Exit status of a solve killed by :data:`KILLER`.
+KILLED = 77
+#: ``python -c KILLER SCENE CHECKPOINT K``: solve, ending the process (as SIGKILL would: no
+#: clean-up) right after the K-th checkpoint; exit 0 when the solve ends first.
+KILLER = f"""
 import os, sys
 import solver
 from solver import checkpoint
@@ -33,9 +37,10 @@ def save(self, *args, **kwargs):
     real(self, *args, **kwargs)
     calls.append(1)
     if len(calls) == int(sys.argv[3]):
-        os._exit(77)
+        os._exit({KILLED})
 checkpoint.Checkpoints.save = save
 solver.solve(solver.Scene.from_toml(sys.argv[1]), checkpoint=sys.argv[2])
+os._exit(0)
 """
 
 RESUME = """
@@ -78,7 +83,7 @@ def main() -> None:
         tmp = Path(tmp)
         _, whole_s, _ = _python(WHOLE, args.scene, tmp / "whole")
         status, _, killed_wall = _python(KILLER, args.scene, tmp / "ck", kill)
-        assert status == 77, status
+        assert status == KILLED, status
         _, resumed_s, _ = _python(RESUME, args.scene, tmp / "ck", tmp / "resumed")
         a, b = solver.load(tmp / "whole"), solver.load(tmp / "resumed")
         same = all(np.array_equal(getattr(a, n), getattr(b, n))

@@ -38,6 +38,7 @@ import numpy as np
 
 from solver.faces import FACES
 from solver.grid import SnapWarning, build_geometry, snapped_objects
+from solver.peak import truncation_order
 from solver.quadrature import DIRECTION_SIZES, make_directions
 from solver.scene import Scene, SceneError
 
@@ -63,10 +64,8 @@ def coarse_scenes(scene: Scene) -> dict:
     """``{"angular": (scene, ratio) or reason, "spatial": (scene, ratio) or reason}``: the two
     coarse solves of an error estimate (``ratio`` the refinement ratio r)."""
     q = scene.solve_quadrature()
-    order = q.order if q.order is not None else make_directions(q.type,
-                                                                q.directions).truncation_order
     fixed = {"quadrature.directions": q.directions, "quadrature.peak": q.peak,
-             "quadrature.order": order}
+             "quadrature.order": truncation_order(q, make_directions(q.type, q.directions))}
     out = {}
     coarse = coarser_directions(q.type, q.directions)
     if coarse is None:

@@ -18,6 +18,12 @@ from solver.scene import Scene
 CONE_FACTOR = 3.0
 
 
+def truncation_order(quadrature, dirset: DirectionSet) -> int:
+    """The delta-M truncation order of a resolved ``[quadrature]`` on ``dirset``: its
+    ``order``, or the Legendre moments the set resolves."""
+    return quadrature.order if quadrature.order is not None else dirset.truncation_order
+
+
 class PeakTreatment:
     """How forward peaks of the phase functions are handled.
 
@@ -80,8 +86,7 @@ class PeakTreatment:
         """
         q = scene.solve_quadrature()
         cone = np.radians(q.cone) if q.cone is not None else CONE_FACTOR * dirset.cell_half_angle
-        order = q.order if q.order is not None else dirset.truncation_order
-        return cls(q.peak, phases, order, cone)
+        return cls(q.peak, phases, truncation_order(q, dirset), cone)
 
     def describe(self) -> dict:
         return {"mode": self.mode, "order": self.order, "cone_deg": float(np.degrees(self.cone)),

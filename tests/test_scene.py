@@ -11,7 +11,7 @@ import pytest
 from solver import Scene, SceneError
 from solver._data import data_path
 from solver.problem import Problem
-from solver.scene import FACES, HenyeyGreenstein, Isotropic, Petzold, SolverOptions
+from solver.scene import FACES, HenyeyGreenstein, Isotropic, Petzold, Quadrature, SolverOptions
 
 #: The scene of DESIGN.md ("A scene, exactly as the parser must accept it"), verbatim.
 DESIGN_SCENE = """\
@@ -412,3 +412,11 @@ def test_replace_revalidates_a_section():
     assert changed.fluorescence.raman and not scene.fluorescence.raman
     with pytest.raises(SceneError, match=r"^solver\.method: must be one of"):
         scene.replace(solver={"method": "jacobi"})
+
+
+def test_the_delta_m_order_is_a_bounded_count():
+    assert Quadrature(order=12).order == 12
+    with pytest.raises(SceneError, match=r"^quadrature\.order: must be at most 200, got 201"):
+        Quadrature(order=201)
+    with pytest.raises(SceneError, match=r"^quadrature\.order: must be an integer >= 1"):
+        Quadrature(order=2.5)

@@ -121,10 +121,8 @@ class Quadrature(Section):
             object.__setattr__(self, "cone", number(self.cone, f"{key}.cone", above=0.0,
                                                     below=90.0))
         if self.order is not None:
-            order = integer(self.order, f"{key}.order", minimum=1)
-            if order > MAX_ORDER:
-                raise SceneError(f"{key}.order: at most {MAX_ORDER} moments, got {order}")
-            object.__setattr__(self, "order", order)
+            object.__setattr__(self, "order", integer(self.order, f"{key}.order", minimum=1,
+                                                      maximum=MAX_ORDER))
 
     @classmethod
     def from_table(cls, table: Any, *, key: str = "quadrature") -> Quadrature:

@@ -39,7 +39,14 @@ import numpy as np
 
 from solver.checkpoint import tally_arrays
 from solver.grid import SnapWarning, snapped_objects
-from solver.march import BandPart, ConvergenceWarning, build_result, solve, solve_info
+from solver.march import (
+    BandPart,
+    ConvergenceWarning,
+    build_result,
+    solve,
+    solve_info,
+    thin_voxels,
+)
 from solver.memory import MemoryEstimate, check_memory, memory_limit
 from solver.problem import Problem
 from solver.result import Result
@@ -184,8 +191,8 @@ def gather(scene: Scene, parts: list[dict], memory: MemoryEstimate, *,
             timings[f"tasks_{phase}"] = timings.get(f"tasks_{phase}", 0.0) + value
     timings["total_s"] = time.perf_counter() - t0 if seconds is None else seconds
     info = solve_info(problem, [records[band] for band in range(nb)], {},
-                      rays=parts[0]["rays"], timings=timings, memory=memory,
-                      notes=notes)
+                      thin=thin_voxels(scene, radiance), rays=parts[0]["rays"],
+                      timings=timings, memory=memory, notes=notes)
     in_air = tallies.in_air_info()
     if in_air is not None:
         info["sea_surface"] = in_air

@@ -124,13 +124,15 @@ def solve(scene: Scene, *, radiance: bool = False, progress=None,
     # The sweeps run on numba's threads; BLAS threads on top of them only contend (the
     # scattering source asks for its own, between sweeps).
     with threadpool_limits(limits=1, user_api="blas"), _base_pages():
+        thin = thin_voxels(scene, radiance)
         result = _march(scene, radiance=radiance, progress=progress, checkpoint=checkpoint,
-                        resume=resume, part=part)
+                        resume=resume, part=part, thin=thin)
         if error_estimate:
             if progress is not None:
                 progress(result.nbands, result.nbands, "error estimate: coarser solves")
+            # the coarser solves take the fine one's closure, so that they differ in size only
             estimate_errors(scene, result, lambda coarse: _march(coarse, radiance=False,
-                                                                 progress=None))
+                                                                 progress=None, thin=thin))
         return result
 
 
@@ -275,8 +277,20 @@ def _band_record(sol: BandSolution, wavelength: float) -> dict:
             "diamond": sol.diamond}
 
 
+def thin_voxels(scene: Scene, radiance: bool) -> str:
+    """The closure of the thin voxels a solve takes (``[solver] thin_voxels``): ``"auto"``
+    is diamond difference where the radiance is kept (it is looked at direction by direction,
+    in images and radiance fields, and its boundary layers next to open faces need it), the
+    exponential closure otherwise (README, "The spatial scheme")."""
+    choice = scene.solver.thin_voxels
+    if choice == "auto":
+        return "diamond" if radiance else "exponential"
+    return choice
+
+
 def _march(scene: Scene, *, radiance: bool, progress, checkpoint=None,
-           resume: bool = False, part: BandPart | None = None) -> Result:
+           resume: bool = False, part: BandPart | None = None, thin: str = "exponential"
+           ) -> Result:
     t_start = time.perf_counter()
     timings: dict[str, float] = {}
     # refuse a scene that cannot fit before anything large is allocated
@@ -340,7 +354,8 @@ def _march(scene: Scene, *, radiance: bool, progress, checkpoint=None,
                                 scheme=opts.scheme, precision=opts.precision,
                                 acceleration=opts.acceleration,
                                 guess=_guess(previous, [s[3] for s in setups]),
-                                workspace=workspace, restart=restart)
+                                workspace=workspace, restart=restart,
+                                thin_diamond=thin == "diamond")
         # the workspace's arrays are the next batch's: keep a copy of the last state
         previous = (solutions[-1].state.copy(), setups[-1][3])
         for band, (_, leaving, unc_fraction, _), sol in zip(batch, setups, solutions,
@@ -368,7 +383,7 @@ def _march(scene: Scene, *, radiance: bool, progress, checkpoint=None,
             checkpoints.save(state, batch, tallies, bands[-len(batch):], inelastic.handed,
                              inelastic.info, previous, inelastic.quadrupole)
     timings["total_s"] = time.perf_counter() - t_start
-    info = solve_info(problem, bands, inelastic.info, rays=unc.rays, timings=timings,
+    info = solve_info(problem, bands, inelastic.info, thin=thin, rays=unc.rays, timings=timings,
                       memory=memory, notes=notes, resumed=done)
     in_air = tallies.in_air_info()
     if in_air is not None:
@@ -376,8 +391,8 @@ def _march(scene: Scene, *, radiance: bool, progress, checkpoint=None,
     return build_result(problem, tallies, info, optics=optics)
 
 
-def solve_info(problem: Problem, bands: list[dict], inelastic_info: dict, *, rays: int,
-               timings: dict, memory, notes: list, resumed: int = 0) -> dict:
+def solve_info(problem: Problem, bands: list[dict], inelastic_info: dict, *, thin: str,
+               rays: int, timings: dict, memory, notes: list, resumed: int = 0) -> dict:
     """``Result.info`` of a solve, with a :class:`ConvergenceWarning` when some band is short.
 
     Parameters
@@ -387,6 +402,8 @@ def solve_info(problem: Problem, bands: list[dict], inelastic_info: dict, *, ray
         The band records, in increasing wavelength.
     inelastic_info : dict
         Process -> its record of excited, emitted and lost power [W].
+    thin : str
+        The thin voxels' closure the solve took (:func:`thin_voxels`).
     rays : int
         Rays of the uncollided cast.
     timings : dict
@@ -419,6 +436,7 @@ def solve_info(problem: Problem, bands: list[dict], inelastic_info: dict, *, ray
         "resumed_bands": resumed,
         "method": opts.method,
         "scheme": opts.scheme,
+        "thin_voxels": thin,
         "precision": opts.precision,
         "acceleration": opts.acceleration,
         "tolerance": opts.tolerance,

@@ -206,6 +206,13 @@ class SolverOptions(Section):
         thick diffusion limit; the exponential closure elsewhere), ``"exponential"`` (weighted
         diamond with exponential weights, raised to stay positive: tends to step in thick
         voxels) or ``"step"`` (upwind step, first order).  See :mod:`solver.transport.sweep`.
+    thin_voxels : str
+        ``diamond`` only: the closure of the voxels thinner than 0.1 scattering optical
+        depths: ``"auto"`` (default: ``"diamond"`` where the radiance is kept, ``solve(...,
+        radiance=True)``, for images and radiance fields, whose local accuracy near vacuum
+        faces and surfaces needs it; ``"exponential"`` otherwise, where it changes face totals
+        and absorbed powers by a few tenths of a percent at up to twice the sweeps),
+        ``"diamond"`` or ``"exponential"``.
     precision : str
         ``"single"`` (float32 sweeps and Krylov basis; residuals, tallies and the balance in
         float64) or ``"double"`` (float64 throughout).
@@ -226,6 +233,7 @@ class SolverOptions(Section):
     rays: int = 0
     beam_rays_per_pixel: int = 4
     scheme: str = "diamond"
+    thin_voxels: str = "auto"
     precision: str = "single"
     acceleration: str = "auto"
     key: str = field(default="solver", repr=False, kw_only=True)
@@ -243,6 +251,7 @@ class SolverOptions(Section):
                                            maximum=MAX_BEAM_RAYS_PER_PIXEL),
         }
         choice(self.scheme, f"{key}.scheme", ("diamond", "exponential", "step"))
+        choice(self.thin_voxels, f"{key}.thin_voxels", ("auto", "diamond", "exponential"))
         choice(self.precision, f"{key}.precision", ("single", "double"))
         choice(self.acceleration, f"{key}.acceleration", ("auto", "none", "dsa"))
         for name, value in checked.items():

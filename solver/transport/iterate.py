@@ -483,7 +483,8 @@ def solve_bands(problems: list, *, method: str, tolerance: float, max_iterations
                 scheme: str = "diamond", precision: str = "single",
                 guess: np.ndarray | None = None, preconditioners=None,
                 acceleration: str = "auto", progress=None,
-                workspace: Workspace | None = None, restart: int | None = None) -> list:
+                workspace: Workspace | None = None, restart: int | None = None,
+                thin_diamond: bool = False) -> list:
     """Solve a batch of bands for their collided radiance.
 
     Parameters
@@ -521,6 +522,9 @@ def solve_bands(problems: list, *, method: str, tolerance: float, max_iterations
         Krylov only: GMRES basis size (the solve passes the one its memory estimate was
         checked with, :attr:`solver.memory.MemoryEstimate.restart`; default: as many as fit
         in the free memory, :func:`krylov_restart`).
+    thin_diamond : bool
+        ``diamond``: diamond difference in the voxels thinner than
+        :data:`solver.transport.sweep.DIAMOND_DEPTH` too (``[solver] thin_voxels``).
 
     Returns
     -------
@@ -534,7 +538,7 @@ def solve_bands(problems: list, *, method: str, tolerance: float, max_iterations
         raise ValueError(f"solver.acceleration: must be one of {ACCELERATIONS}, "
                          f"got {acceleration!r}")
     work = PRECISIONS[precision]
-    op = TransportOperator(problems, scheme, workspace)
+    op = TransportOperator(problems, scheme, workspace, thin_diamond=thin_diamond)
     nb = op.bands
     used = np.ones(nb, dtype=np.int64)
     history: list = [[] for _ in range(nb)]

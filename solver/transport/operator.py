@@ -201,10 +201,13 @@ class TransportOperator:
         Spatial closure, a key of :data:`solver.transport.sweep.SCHEMES`.
     workspace : Workspace, optional
         Where the large arrays live (default: a workspace of its own).
+    thin_diamond : bool
+        ``diamond``: diamond difference in the thin voxels too (default: the exponential
+        closure there, :func:`solver.transport.sweep.thick_voxels`).
     """
 
     def __init__(self, problems: list, scheme: str = "diamond",
-                 workspace: Workspace | None = None):
+                 workspace: Workspace | None = None, thin_diamond: bool = False):
         p = problems[0]
         self.workspace = ws = Workspace() if workspace is None else workspace
         self.bands = nb = len(problems)
@@ -268,7 +271,8 @@ class TransportOperator:
         if (self.scheme == SCHEMES["diamond"] and periodic < DIAMOND_PERIODIC_AXES
                 and np.all(w > 0)):
             sigma_s = sum(b.reshape(self.sigma_t.shape) for b in self.coefficients)
-            self.thick = thick_voxels(sigma_s, g.spacing)
+            self.thick = (np.ones(self.sigma_t.shape, dtype=np.uint8) if thin_diamond
+                          else thick_voxels(sigma_s, g.spacing))
             if np.any(self.thick):
                 self.codes = np.zeros((*self.psi_shape[:4], 3, nb), dtype=np.uint16)
         # what the kernel runs: diamond without a thick voxel is the exponential closure

@@ -7,6 +7,8 @@ Run from the repository root (Mitsuba: ``pip install mitsuba``; its LLVM variant
     python -m tests.benchmarks.image_accuracy --passes 6 --spp 2048 --keep refs/
     python -m tests.benchmarks.image_accuracy --reference refs/*.npy   # reuse the passes
     python -m tests.benchmarks.image_accuracy --reference-mc refs/mc_560.npy --passes 0
+    python -m tests.benchmarks.image_accuracy --reference-mc refs/mc_560.npy --passes 0 \
+        --figure datasets/gallery/render_vs_reference.png
 
 The scene is ``datasets/scenes/turbid_cube.toml`` (the seed-like scene: HG 0.9 water in a 1 m
 box, a lamp near the top, Lambertian floor and back wall, a box on the floor, the camera
@@ -21,8 +23,9 @@ gives its own standard error.  ``--reference-mc`` reads an image of
 Printed, over 20 x 20-pixel blocks: the rms and largest relative difference, the share of blocks
 within 10 %, beside the reference's standard error; the glow core (20 x 20 pixels centred on the
 lamp's image) and the column under the lamp (20-pixel windows below it); and the times of the
-solve, the render (after a warm-up render) and the reference.  The script prints figures; it
-never fails.
+solve, the render (after a warm-up render) and the reference.  ``--figure`` also draws the
+render beside the first reference, on one logarithmic scale, and the relative difference of
+every block.  The script prints figures; it never fails.
 """
 
 from __future__ import annotations
@@ -88,6 +91,38 @@ def compare(ours: np.ndarray, reference: np.ndarray, stderr: np.ndarray, row: in
         print("\nreference standard error per block:\n", stderr)
 
 
+def draw(ours: np.ndarray, reference: np.ndarray, path: Path, title: str) -> None:
+    """The render and the reference [W m^-2 sr^-1] on one log scale, and the relative
+    difference of every BLOCK x BLOCK block [%], to ``path``."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.colors import LogNorm
+
+    rel = 100.0 * (blocks(ours) / blocks(reference) - 1.0)
+    positive = reference[reference > 0]
+    norm = LogNorm(vmin=float(np.percentile(positive, 1)), vmax=float(positive.max()))
+    fig, axes = plt.subplots(1, 3, figsize=(15, 4.2), constrained_layout=True)
+    for ax, image, name in ((axes[0], ours, "this render"), (axes[1], reference, "reference")):
+        shown = ax.imshow(np.maximum(image, norm.vmin), norm=norm, cmap="magma")
+        ax.set_title(name)
+        ax.set_axis_off()
+    fig.colorbar(shown, ax=axes[:2], label="radiance [W m$^{-2}$ sr$^{-1}$]", shrink=0.9)
+    limit = max(10.0, float(np.abs(rel).max()))
+    diff = axes[2].imshow(rel, cmap="RdBu_r", vmin=-limit, vmax=limit)
+    for (i, j), value in np.ndenumerate(rel):
+        axes[2].text(j, i, f"{value:.0f}", ha="center", va="center", fontsize=6)
+    axes[2].set_title(f"{BLOCK} x {BLOCK}-pixel blocks: rms {np.sqrt(np.mean(rel ** 2)):.1f} %, "
+                      f"largest {np.abs(rel).max():.1f} %")
+    axes[2].set_axis_off()
+    fig.colorbar(diff, ax=axes[2], label="render / reference - 1 [%]", shrink=0.9)
+    fig.suptitle(title)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--scene", default=str(solver.data_path("scenes", "turbid_cube.toml")))
@@ -98,6 +133,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--passes", type=int, default=4, help="Mitsuba passes (0: none)")
     parser.add_argument("--spp", type=int, default=2048, help="samples per pixel and pass")
     parser.add_argument("--keep", type=Path, help="folder to keep the rendered passes in")
+    parser.add_argument("--figure", type=Path,
+                        help="PNG of the render, the first reference and their block differences")
     add_scene_options(parser)
     args = parser.parse_args(argv)
     print_header()
@@ -148,6 +185,10 @@ def main(argv: list[str] | None = None) -> int:
           f"({ours.shape[1]} x {ours.shape[0]} pixels)")
     for name, reference, stderr in references:
         compare(ours, reference, stderr, row, col, name)
+    if args.figure and references:
+        draw(ours, references[0][1], args.figure,
+             f"{scene.spectrum.wavelengths[band]:g} nm, {result.info['directions']} directions, "
+             f"peak {result.info['peak']['mode']}, thin voxels {result.info['thin_voxels']}")
     if len(references) == 2:
         rel = blocks(references[1][1]) / blocks(references[0][1]) - 1.0
         print(f"\n{references[1][0]} against {references[0][0]}: blocks rms "

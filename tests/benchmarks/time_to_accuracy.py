@@ -1,4 +1,4 @@
-"""Time to an rms block error of 5 % and 2 %: the camera Monte Carlo against Mitsuba 3.
+"""Time to an rms block error of 5 % and 2 %: CORDIS, the camera Monte Carlo and Mitsuba 3.
 
 Run from the repository root, with a reference image of ``python -m tests.reference.camera_mc``
 (its own standard error per block is taken out of the errors in quadrature)::
@@ -15,12 +15,17 @@ image being the mean of the passes so far.  After each step or pass the rms over
 blocks of the relative difference to the reference is
 e = sqrt(max(mean(rel^2) - mean(se_ref^2), 0)); printed for each renderer: the wall time (and
 samples) at which e first falls below 5 % and 2 %, or the e reached within ``--budget``
-seconds.  The figures depend on the machine's load (printed first); the script never fails.
+seconds.  First, CORDIS itself: for each ``--cordis`` setting (``defaults``, or
+``KEY=VALUE,KEY=VALUE`` scene keys; default: the defaults and ``quadrature.accuracy=high``) the
+scene solved with its radiance kept (all its bands, as ``cordis run --save-radiance`` does)
+and rendered once after a warm-up render, with its wall time and e and the largest block
+difference.  The figures depend on the machine's load (printed first); the script never fails.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import sys
 import time
@@ -62,6 +67,35 @@ def run(name: str, step, reference: mc.McImage, budget: float) -> None:
         print(f"  to {100 * target:.0f} %: {reached.get(target, f'not within {budget:.0f} s')}")
 
 
+def cordis(scene: solver.Scene, band: int, setting: str, reference: mc.McImage) -> None:
+    """Solve and render ``scene`` with ``setting`` (module notes) and print time and error."""
+    from solver.render import render
+
+    values = {} if setting == "defaults" else dict(
+        (k, _value(v)) for k, v in (pair.split("=", 1) for pair in setting.split(",")))
+    t0 = time.perf_counter()
+    result = solver.solve(scene.with_values(values), radiance=True)
+    t_solve = time.perf_counter() - t0
+    render(result)                               # warm-up (compiles the camera rays)
+    t0 = time.perf_counter()
+    image = render(result).radiance[band]
+    t_render = time.perf_counter() - t0
+    rel = mc.block_means(image) / mc.block_means(reference.radiance) - 1.0
+    print(f"\nCORDIS, {setting} ({result.info['directions']} directions, "
+          f"{result.nbands} bands, thin voxels {result.info['thin_voxels']}): solve "
+          f"{t_solve:.1f} s + render {t_render:.2f} s = {t_solve + t_render:.1f} s, rms block "
+          f"error {100 * rms_error(image, reference):.2f} % (largest block "
+          f"{100 * np.abs(rel).max():.1f} %), load average {os.getloadavg()[0]:.1f}")
+
+
+def _value(text: str):
+    """A ``--cordis`` value: a number or a list where it reads as one, else the string."""
+    try:
+        return json.loads(text)
+    except ValueError:
+        return text
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--scene", default=str(solver.data_path("scenes", "turbid_cube.toml")))
@@ -75,6 +109,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--photons", type=int, default=1 << 16, help="photons per batch")
     parser.add_argument("--mitsuba-spp", type=int, default=256, help="samples per pixel per pass")
     parser.add_argument("--skip-mitsuba", action="store_true")
+    parser.add_argument("--cordis", nargs="*", default=["defaults", "quadrature.accuracy=high"],
+                        help="settings CORDIS is timed at (none: skip it)")
     parser.add_argument("--keep", type=Path, help="folder to keep Mitsuba's passes in (.npy)")
     args = parser.parse_args(argv)
     print_header(load=" ".join(f"{v:.1f}" for v in os.getloadavg()))
@@ -85,6 +121,8 @@ def main(argv: list[str] | None = None) -> int:
           f"{args.reference_mc} (block standard error rms "
           f"{100 * np.sqrt(np.mean(reference.block_stderr() ** 2)):.2f} %)")
 
+    for setting in args.cordis:
+        cordis(scene, band, setting, reference)
     arrays = mc.band_scene(scene, band)
     mc.render_mc(mc.band_scene(scene.with_values({"camera.resolution": [40, 40]}), band),
                  spp=2, batches=2, photons=64)

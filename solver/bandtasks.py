@@ -171,6 +171,7 @@ def gather(scene: Scene, parts: list[dict], memory: MemoryEstimate, *,
         When the parts do not hold every band once.
     """
     t0 = time.perf_counter()
+    scene = scene.for_solve(radiance)
     problem = Problem.from_scene(scene)
     nb = problem.nbands
     solved = sorted(band for p in parts for band in p["bands"])

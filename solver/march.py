@@ -124,7 +124,7 @@ def solve(scene: Scene, *, radiance: bool = False, progress=None,
     # The sweeps run on numba's threads; BLAS threads on top of them only contend (the
     # scattering source asks for its own, between sweeps).
     with threadpool_limits(limits=1, user_api="blas"), _base_pages():
-        thin = thin_voxels(scene, radiance)
+        scene, thin = scene.for_solve(radiance), thin_voxels(scene, radiance)
         result = _march(scene, radiance=radiance, progress=progress, checkpoint=checkpoint,
                         resume=resume, part=part, thin=thin)
         if error_estimate:

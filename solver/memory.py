@@ -323,7 +323,7 @@ def _proc_field(path: str | Path, name: str) -> int | None:
 
 
 def _sizes(scene: Scene, radiance: bool, available: int) -> _Sizes:
-    q, opts = scene.solve_quadrature(), scene.solver
+    q, opts = scene.for_solve(radiance).solve_quadrature(), scene.solver
     dirset = make_directions(q.type, q.directions)
     model = scene.medium.model
     cells = int(np.prod(scene.grid.shape))

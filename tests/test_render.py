@@ -312,15 +312,17 @@ def test_saved_run_renders_alone_as_the_problem_in_memory(tmp_path):
 
 def test_a_floor_under_a_lamp_has_no_ray_effect_steps_at_the_defaults():
     """The images issue's ray-effect case (``tests/benchmarks/ray_effects.py``): a lamp 0.7 m
-    over a Lambertian floor in thin isotropic water, 25^3 voxels, default directions; along the
-    row and the diagonals through the point under the lamp no step between neighbouring image
-    pixels exceeds the closed form's by more than 2 % (120 x 120 pixels: measured 0.19 % and
-    0.36 %; 86 directions: 3.1 % and 5.5 %), and the pixel under the lamp is no brighter against
-    the direct light than its surroundings 0.1 m away beyond 2 % (measured 0.5 %; 86: 19 %)."""
+    over a Lambertian floor in thin isotropic water, 25^3 voxels, default directions (302, as a
+    solve that keeps its radiance takes them, with diamond difference in the thin voxels); along
+    the row and the diagonals through the point under the lamp no step between neighbouring
+    image pixels exceeds the closed form's by more than 2 % (120 x 120 pixels: measured 0.39 %
+    and 1.02 %; 146 directions and the exponential closure 0.19 % and 0.36 %; 86 directions: 3.1 %
+    and 5.5 %), and the pixel under the lamp is no brighter against the direct light than its
+    surroundings 0.1 m away beyond 2 % (measured 0.7 %; 86: 19 %)."""
     from tests.benchmarks.ray_effects import floor_steps
 
     found = floor_steps(25, pixels=120)
-    assert found["result"].info["directions"] == 146
+    assert found["result"].info["directions"] == 302
     for name, (_, _, beyond) in found["lines"].items():
         assert beyond <= 0.02, name
     assert abs(found["under"] / found["beside"] - 1.0) <= 0.02

@@ -67,6 +67,16 @@ AUTO_DIRECTIONS = {
 #: the same sets differ by 0.6 %); ``tests/benchmarks/mobley1993.py``.
 SEA_SURFACE_DIRECTIONS = {"draft": 146, "standard": 302, "high": 590}
 
+#: The least direction count ``directions = "auto"`` picks for a solve that keeps its radiance
+#: (``solve(..., radiance=True)``: for images and the radiance field) of a box with at most one
+#: periodic axis (layers and columns keep the sets their profiles are measured at), per
+#: accuracy.  Face
+#: totals need fewer directions than the radiance in one direction: the turbid cube's render
+#: (``tests/benchmarks/image_accuracy.py``, point source, ``characteristic``) against the
+#: camera Monte Carlo, 20 x 20-pixel blocks 3.9 % rms and 15.4 % at most at 146 directions,
+#: 2.2 % and 8.2 % at 302 (with diamond difference in the thin voxels, as such a solve takes).
+RADIANCE_DIRECTIONS = {"draft": 146, "standard": 302, "high": 590}
+
 #: Limits of the counts of ``[quadrature]`` and ``[solver]`` (README, table of keys).
 MAX_DIRECTIONS = 5810
 MAX_ITERATIONS = 1_000_000
@@ -153,7 +163,7 @@ class Quadrature(Section):
         return table
 
     def resolve(self, *, asymmetry: float, point_sources_only: bool,
-                sea_surface: bool = False) -> Quadrature:
+                sea_surface: bool = False, radiance: bool = False) -> Quadrature:
         """This quadrature with ``"auto"`` values chosen.
 
         Parameters
@@ -165,6 +175,9 @@ class Quadrature(Section):
         sea_surface : bool
             Whether the scene has a sea surface: then at least
             :data:`SEA_SURFACE_DIRECTIONS` directions.
+        radiance : bool
+            Whether the solve keeps its radiance: then at least
+            :data:`RADIANCE_DIRECTIONS` directions.
         """
         peak = self.peak
         if peak == "auto":
@@ -176,6 +189,8 @@ class Quadrature(Section):
             wanted = next(n for g, n in table if asymmetry <= g)
             if sea_surface:
                 wanted = max(wanted, SEA_SURFACE_DIRECTIONS[self.accuracy])
+            if radiance:
+                wanted = max(wanted, RADIANCE_DIRECTIONS[self.accuracy])
             sizes = sorted(DIRECTION_SIZES[self.type])
             directions = next((n for n in sizes if n >= wanted), sizes[-1])
         return Quadrature(type=self.type, directions=directions, peak=peak, cone=self.cone,

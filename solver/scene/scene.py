@@ -21,7 +21,7 @@ solver.scene.keys.SceneError: medium.absorbtion: unknown key (did you mean "abso
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -78,6 +78,10 @@ class Scene:
         Free text.
     base_dir : pathlib.Path or None, optional
         Folder relative paths in the scene were resolved against.
+    radiance : bool, optional
+        Whether the solve of this scene keeps its radiance (:meth:`solve_quadrature` then
+        chooses ``"auto"`` directions for it); not part of the scene's TOML.  The solve sets it
+        (:meth:`for_solve`).
 
     Each section may also be given as its TOML table (a dict, or a list of tables for
     ``sources`` and ``objects``).
@@ -100,6 +104,7 @@ class Scene:
     camera: Camera | None = None
     title: str = ""
     base_dir: Path | None = None
+    radiance: bool = field(default=False, repr=False)
 
     def __post_init__(self) -> None:
         if not isinstance(self.title, str):
@@ -124,18 +129,32 @@ class Scene:
         ):
             object.__setattr__(self, name, value)
 
+    def periodic_axes(self) -> int:
+        """How many axes have periodic faces (2 for a horizontally infinite layer)."""
+        return sum(self.boundary[f"{axis}-"].type == "periodic" for axis in "xyz")
+
+    def for_solve(self, radiance: bool) -> Scene:
+        """This scene as a solve that keeps its radiance (or not) sees it: the same sections,
+        its ``"auto"`` directions chosen for that (at least ``RADIANCE_DIRECTIONS`` where the
+        radiance is kept)."""
+        if bool(self.radiance) == bool(radiance):
+            return self
+        return replace(self, radiance=bool(radiance))
+
     def solve_quadrature(self) -> Quadrature:
         """The quadrature the solve uses: :attr:`quadrature` with its ``"auto"`` values chosen
         for this scene (:meth:`Quadrature.resolve`): the direction count from the asymmetry
         factor of the sharpest elastic phase function of the medium (and at least
-        ``SEA_SURFACE_DIRECTIONS`` under a sea surface), the peak treatment from the kinds of
-        sources."""
+        ``SEA_SURFACE_DIRECTIONS`` under a sea surface, ``RADIANCE_DIRECTIONS`` where the
+        radiance of a box with at most one periodic axis is kept: for images), the peak
+        treatment from the kinds of sources."""
         cached = self.__dict__.get("_solve_quadrature")
         if cached is None:
             cached = self.quadrature.resolve(
                 asymmetry=sharpest_asymmetry(self.medium),
                 point_sources_only=all(isinstance(s, PointSource) for s in self.sources),
-                sea_surface=self.boundary["z+"].type == "sea_surface")
+                sea_surface=self.boundary["z+"].type == "sea_surface",
+                radiance=bool(self.radiance) and self.periodic_axes() < 2)
             self.__dict__["_solve_quadrature"] = cached
         return cached
 

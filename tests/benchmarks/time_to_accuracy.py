@@ -15,11 +15,13 @@ image being the mean of the passes so far.  After each step or pass the rms over
 blocks of the relative difference to the reference is
 e = sqrt(max(mean(rel^2) - mean(se_ref^2), 0)); printed for each renderer: the wall time (and
 samples) at which e first falls below 5 % and 2 %, or the e reached within ``--budget``
-seconds.  First, CORDIS itself: for each ``--cordis`` setting (``defaults``, or
-``KEY=VALUE,KEY=VALUE`` scene keys; default: the defaults and ``quadrature.accuracy=high``) the
-scene solved with its radiance kept (all its bands, as ``cordis run --save-radiance`` does)
-and rendered once after a warm-up render, with its wall time and e and the largest block
-difference.  The figures depend on the machine's load (printed first); the script never fails.
+seconds.  First, CORDIS itself: for each ``--cordis`` setting (``defaults``: the scene's
+``[quadrature]`` keys at their defaults, as in :mod:`tests.benchmarks.image_accuracy`, or
+``KEY=VALUE,KEY=VALUE`` scene keys on top of them; default: the defaults and
+``quadrature.accuracy=high``) the scene solved with its radiance kept (all its bands, as
+``cordis run --save-radiance`` does) and rendered once after a warm-up render, with its wall
+time and e and the largest block difference.  The figures depend on the machine's load
+(printed first); the script never fails.
 """
 
 from __future__ import annotations
@@ -35,6 +37,7 @@ import numpy as np
 
 import solver
 from tests.benchmarks.harness import print_header
+from tests.benchmarks.image_accuracy import DEFAULTS
 from tests.reference import camera_mc as mc
 
 TARGETS = (0.05, 0.02)
@@ -71,8 +74,8 @@ def cordis(scene: solver.Scene, band: int, setting: str, reference: mc.McImage) 
     """Solve and render ``scene`` with ``setting`` (module notes) and print time and error."""
     from solver.render import render
 
-    values = {} if setting == "defaults" else dict(
-        (k, _value(v)) for k, v in (pair.split("=", 1) for pair in setting.split(",")))
+    values = dict(DEFAULTS) if setting == "defaults" else {**DEFAULTS, **dict(
+        (k, _value(v)) for k, v in (pair.split("=", 1) for pair in setting.split(",")))}
     t0 = time.perf_counter()
     result = solver.solve(scene.with_values(values), radiance=True)
     t_solve = time.perf_counter() - t0

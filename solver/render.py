@@ -70,6 +70,7 @@ from solver.result import Result
 from solver.scene import Camera, Scene
 from solver.transport.viewrays import (
     PERIODIC,
+    gather_voxels,
     march_rays,
     nearest_direction,
     source_transmission,
@@ -305,6 +306,20 @@ def render(
 #: View directions on which the multiple term's gather rows are tabulated (Lebedev; each
 #: view direction takes the nearest, within about 2.5 degrees).
 VIEW_TABLE = 2030
+#: Phase tables of recent renders, kept with the cap energies computed on them (a run
+#: rendered again, from another camera, reuses them).
+_TABLE_PHASES: dict[bytes, TablePhase] = {}
+
+
+def _table_phase(values: np.ndarray) -> TablePhase:
+    """The :class:`TablePhase` of a saved phase table, the same object for the same values."""
+    key = np.ascontiguousarray(values, dtype=float).tobytes()
+    phase = _TABLE_PHASES.get(key)
+    if phase is None:
+        if len(_TABLE_PHASES) >= 8:
+            _TABLE_PHASES.pop(next(iter(_TABLE_PHASES)))
+        phase = _TABLE_PHASES[key] = TablePhase(values)
+    return phase
 
 
 class _Inputs:
@@ -367,7 +382,7 @@ class _Inputs:
             nearest_direction(np.ascontiguousarray(toward), table, nearest)
             # rows only of the table directions some voxel or pixel takes
             used, index = np.unique(nearest, return_inverse=True)
-            rows = [(discretize_from(TablePhase(p), result.directions, w, table[used])
+            rows = [(discretize_from(_table_phase(p), result.directions, w, table[used])
                      * w[None, :])[index] for p in optics.phase_gather]
             if periodic:
                 self.per_pixel = True
@@ -376,8 +391,8 @@ class _Inputs:
             else:
                 for q, r in enumerate(rows):
                     # the saved radiance (bands, N, nx, ny, nz) in whatever memory order it has
-                    self.volume_source += self.b_gather[q] * np.einsum(
-                        "bmxyz,xyzm->xyzb", result.radiance, r.reshape(*shape, -1))
+                    gather_voxels(result.radiance, np.ascontiguousarray(r),
+                                  np.ascontiguousarray(self.b_gather[q]), self.volume_source)
 
 
 def save_spectral(image: SpectralImage, path: str | Path) -> Path:

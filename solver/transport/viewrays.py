@@ -443,6 +443,34 @@ def march_rays(o, dirs, spacing, material, c, kappa, visible, gather, b_gather, 
                        use, out[pix])
 
 
+@numba.njit(cache=True, parallel=True)
+def gather_voxels(radiance, rows, scale, out):
+    """The collided radiance gathered toward the camera in every voxel, added to ``out``.
+
+    Parameters
+    ----------
+    radiance : numpy.ndarray
+        (bands, N, nx, ny, nz) collided radiance [W m^-2 sr^-1], in any memory order.
+    rows : numpy.ndarray
+        (nx * ny * nz, N) gather weights of each voxel's view direction (weights times the
+        phase function's cell means) [sr sr^-1], voxels in C order.
+    scale : numpy.ndarray
+        (nx, ny, nz, bands) scattering coefficient of the gathered light [m^-1].
+    out : numpy.ndarray
+        (nx, ny, nz, bands) volume source toward the camera [W m^-3 sr^-1], added to.
+    """
+    nb, n, nx, ny, nz = radiance.shape
+    for i in numba.prange(nx):
+        for j in range(ny):
+            for k in range(nz):
+                v = (i * ny + j) * nz + k
+                for b in range(nb):
+                    acc = 0.0
+                    for m in range(n):
+                        acc += radiance[b, m, i, j, k] * rows[v, m]
+                    out[i, j, k, b] += scale[i, j, k, b] * acc
+
+
 @numba.njit(cache=True)
 def _coprime_stride(n):
     """A stride near 0.618 n with no common factor with n (q -> q stride mod n permutes)."""

@@ -266,7 +266,8 @@ def render(
     if not optics:
         raise ValueError(
             "optics: the run carries no saved optics (no optics.vti); solve it again, or pass "
-            "problem=Problem.from_scene(scene)"
+            "problem=Problem.from_scene(scene.for_solve(True)) (the problem of a solve that "
+            "kept its radiance)"
         )
     camera = make_camera(result) if camera is None else camera
     use = {t: t in terms for t in TERMS}

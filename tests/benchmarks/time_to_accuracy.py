@@ -27,7 +27,6 @@ time and e and the largest block difference.  The figures depend on the machine'
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import sys
 import time
@@ -36,7 +35,7 @@ from pathlib import Path
 import numpy as np
 
 import solver
-from tests.benchmarks.harness import print_header
+from tests.benchmarks.harness import parse_setting, print_header
 from tests.benchmarks.image_accuracy import DEFAULTS
 from tests.reference import camera_mc as mc
 
@@ -74,8 +73,8 @@ def cordis(scene: solver.Scene, band: int, setting: str, reference: mc.McImage) 
     """Solve and render ``scene`` with ``setting`` (module notes) and print time and error."""
     from solver.render import render
 
-    values = dict(DEFAULTS) if setting == "defaults" else {**DEFAULTS, **dict(
-        (k, _value(v)) for k, v in (pair.split("=", 1) for pair in setting.split(",")))}
+    values = dict(DEFAULTS) if setting == "defaults" else {
+        **DEFAULTS, **dict(parse_setting(pair) for pair in setting.split(","))}
     t0 = time.perf_counter()
     result = solver.solve(scene.with_values(values), radiance=True)
     t_solve = time.perf_counter() - t0
@@ -89,14 +88,6 @@ def cordis(scene: solver.Scene, band: int, setting: str, reference: mc.McImage) 
           f"{t_solve:.1f} s + render {t_render:.2f} s = {t_solve + t_render:.1f} s, rms block "
           f"error {100 * rms_error(image, reference):.2f} % (largest block "
           f"{100 * np.abs(rel).max():.1f} %), load average {os.getloadavg()[0]:.1f}")
-
-
-def _value(text: str):
-    """A ``--cordis`` value: a number or a list where it reads as one, else the string."""
-    try:
-        return json.loads(text)
-    except ValueError:
-        return text
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -45,7 +45,6 @@ from solver.march import (
     build_result,
     solve,
     solve_info,
-    thin_voxels,
 )
 from solver.memory import MemoryEstimate, check_memory, memory_limit
 from solver.problem import Problem
@@ -192,7 +191,7 @@ def gather(scene: Scene, parts: list[dict], memory: MemoryEstimate, *,
             timings[f"tasks_{phase}"] = timings.get(f"tasks_{phase}", 0.0) + value
     timings["total_s"] = time.perf_counter() - t0 if seconds is None else seconds
     info = solve_info(problem, [records[band] for band in range(nb)], {},
-                      thin=thin_voxels(scene, radiance), rays=parts[0]["rays"],
+                      thin=scene.solve_thin_voxels(), rays=parts[0]["rays"],
                       timings=timings, memory=memory, notes=notes)
     in_air = tallies.in_air_info()
     if in_air is not None:

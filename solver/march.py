@@ -124,7 +124,8 @@ def solve(scene: Scene, *, radiance: bool = False, progress=None,
     # The sweeps run on numba's threads; BLAS threads on top of them only contend (the
     # scattering source asks for its own, between sweeps).
     with threadpool_limits(limits=1, user_api="blas"), _base_pages():
-        scene, thin = scene.for_solve(radiance), thin_voxels(scene, radiance)
+        scene = scene.for_solve(radiance)
+        thin = scene.solve_thin_voxels()
         result = _march(scene, radiance=radiance, progress=progress, checkpoint=checkpoint,
                         resume=resume, part=part, thin=thin)
         if error_estimate:
@@ -277,17 +278,6 @@ def _band_record(sol: BandSolution, wavelength: float) -> dict:
             "diamond": sol.diamond}
 
 
-def thin_voxels(scene: Scene, radiance: bool) -> str:
-    """The closure of the thin voxels a solve takes (``[solver] thin_voxels``): ``"auto"``
-    is diamond difference where the radiance is kept (it is looked at direction by direction,
-    in images and radiance fields, and its boundary layers next to open faces need it), the
-    exponential closure otherwise (README, "The spatial scheme")."""
-    choice = scene.solver.thin_voxels
-    if choice == "auto":
-        return "diamond" if radiance else "exponential"
-    return choice
-
-
 def _march(scene: Scene, *, radiance: bool, progress, checkpoint=None,
            resume: bool = False, part: BandPart | None = None, thin: str = "exponential"
            ) -> Result:
@@ -403,7 +393,7 @@ def solve_info(problem: Problem, bands: list[dict], inelastic_info: dict, *, thi
     inelastic_info : dict
         Process -> its record of excited, emitted and lost power [W].
     thin : str
-        The thin voxels' closure the solve took (:func:`thin_voxels`).
+        The thin voxels' closure the solve took (:meth:`Scene.solve_thin_voxels`).
     rays : int
         Rays of the uncollided cast.
     timings : dict

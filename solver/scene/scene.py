@@ -79,8 +79,9 @@ class Scene:
     base_dir : pathlib.Path or None, optional
         Folder relative paths in the scene were resolved against.
     radiance : bool, optional
-        Whether the solve of this scene keeps its radiance (:meth:`solve_quadrature` then
-        chooses ``"auto"`` directions for it); not part of the scene's TOML.  The solve sets it
+        Whether the solve of this scene keeps its radiance (:meth:`solve_quadrature` and
+        :meth:`solve_thin_voxels` then choose their ``"auto"`` values for it); not part of the
+        scene's TOML.  The solve sets it
         (:meth:`for_solve`).
 
     Each section may also be given as its TOML table (a dict, or a list of tables for
@@ -140,6 +141,17 @@ class Scene:
         if bool(self.radiance) == bool(radiance):
             return self
         return replace(self, radiance=bool(radiance))
+
+    def solve_thin_voxels(self) -> str:
+        """The closure of the thin voxels the solve uses: ``[solver] thin_voxels`` with
+        ``"auto"`` chosen, diamond difference where the radiance is kept (it is looked at
+        direction by direction, in images and radiance fields, and its boundary layers next to
+        open faces need it), the exponential closure otherwise (README, "The spatial
+        scheme")."""
+        choice = self.solver.thin_voxels
+        if choice == "auto":
+            return "diamond" if self.radiance else "exponential"
+        return choice
 
     def solve_quadrature(self) -> Quadrature:
         """The quadrature the solve uses: :attr:`quadrature` with its ``"auto"`` values chosen
